@@ -73,7 +73,8 @@ def vehicle_bin():
 
 @pytest.fixture(scope="session")
 def run_supported(vehicle_bin):
-    """Skip (with the reason) while the binary has no `run` subcommand."""
+    """Fail (never skip) when the binary cannot start `run`: a broken binary must not turn
+    the end-to-end suite into a row of skips that passes."""
     try:
         r = subprocess.run(
             [str(vehicle_bin), "run", "--help"], capture_output=True, timeout=30
@@ -81,7 +82,10 @@ def run_supported(vehicle_bin):
     except subprocess.TimeoutExpired:
         pytest.fail("`heli-vehicle run --help` did not answer within 30 s")
     if r.returncode != 0:
-        pytest.skip("heli-vehicle has no `run` subcommand yet (issue 3, vehicle side)")
+        pytest.fail(
+            f"`heli-vehicle run --help` exited with {r.returncode}:\n"
+            + r.stderr.decode(errors="replace")[-2000:]
+        )
     return True
 
 

@@ -5,7 +5,8 @@
 #   tests/run.sh [pytest args...]      e.g. tests/run.sh -k link -x
 #
 # Environment: PYTHON (default python3), E2E_TIMEOUT_S (whole suite, default 1800),
-# E2E_TEST_TIMEOUT_S (one test, default 180), HELI_VEHICLE_BIN (use this binary, no build).
+# E2E_TEST_TIMEOUT_S (one test, default 180), HELI_VEHICLE_BIN / HELI_GCS_BIN (use these
+# binaries, no build).
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -27,11 +28,18 @@ if [[ ! -f "$stamp" || "$(cat "$stamp")" != "$want" ]]; then
     echo "$want" > "$stamp"
 fi
 
-if [[ -n "${HELI_VEHICLE_BIN:-}" ]]; then
-    export HELI_VEHICLE_BIN="$(realpath "$HELI_VEHICLE_BIN")"  # pytest runs from tests/
-else
+# System tools the tests drive (tmux, socat, iproute2): installed or a loud failure.
+"$repo/scripts/install-test-tools.sh"
+
+# Build every binary once, here, outside any test's time bound, and hand the paths to the
+# fixtures (a per-package `cargo build -p` inside a test can rebuild dependencies with other
+# features and outlast the per-test timeout on a loaded machine). HELI_*_BIN set by the
+# caller wins.
+if [[ -z "${HELI_VEHICLE_BIN:-}" || -z "${HELI_GCS_BIN:-}" ]]; then
     (cd "$repo" && cargo build --bins)
 fi
+export HELI_VEHICLE_BIN="$(realpath "${HELI_VEHICLE_BIN:-$repo/target/debug/heli-vehicle}")"
+export HELI_GCS_BIN="$(realpath "${HELI_GCS_BIN:-$repo/target/debug/heli-gcs}")"
 
 cd "$here"
 export MAVLINK20=1 MAVLINK_DIALECT=ardupilotmega

@@ -97,7 +97,7 @@ def test_land_descends_to_rest_and_disarms(vehicle):
         assert wait_mode(conn, LAND, armed=True) is not None
         # LAND_ELEV is -26 deg: a few simulated seconds down, 1 s still, then disarmed.
         assert wait_mode(conn, STANDBY, armed=False, timeout=10) is not None
-        assert wait_text(conn, "landed", timeout=3) is not None or True
+        assert wait_text(conn, "landed", timeout=3) is not None, "LAND says why it disarmed"
         att = wait_msg(conn, "ATTITUDE", timeout=3)
     assert att.roll < -0.4, f"at rest low: {att.roll}"
 

@@ -2,13 +2,11 @@
 FS_GCS_ACTION after FS_GCS_TIMEOUT simulated seconds, the same at --speed 1 and --speed 20;
 MISSION carries on. The test's heartbeats keep 1 per simulated second at either speed."""
 
-import time
-
 import pytest
 from conftest import heartbeats
 from vehicle_util import (HOLD, LAND, MISSION, STANDBY, TRACK, arm, attitude_item, connect,
-                          hb_period, mav, param_set, set_mode, sim_time, upload, wait_mode,
-                          wait_msg, wait_text)
+                          attitude_at, hb_period, mav, param_set, set_mode, sim_time, upload,
+                          wait_mode, wait_msg, wait_text)
 
 TIMEOUT_S = 3.0  # FS_GCS_TIMEOUT set by the tests, simulated seconds
 
@@ -22,8 +20,7 @@ def test_heartbeat_loss_in_track_holds_after_the_timeout(vehicle, speed):
         assert set_mode(conn, TRACK).result == mav.MAV_RESULT_ACCEPTED
         # Heartbeats keep TRACK for twice the timeout.
         start = sim_time(conn)
-        while sim_time(conn) < start + 2 * TIMEOUT_S:
-            pass
+        assert attitude_at(conn, start + 2 * TIMEOUT_S, timeout=2 * TIMEOUT_S / speed + 10)
         assert wait_mode(conn, TRACK, armed=True, timeout=2) is not None
     lost_at = sim_time(conn)  # heartbeats stopped just before this
     text = wait_text(conn, "failsafe", timeout=10.0 / speed + 5)
@@ -45,7 +42,8 @@ def test_heartbeat_loss_can_land(vehicle):
     with heartbeats(conn, hb_period(speed)):
         arm(conn)
         set_mode(conn, TRACK)
-        time.sleep(0.2)
+        # One simulated second of TRACK with heartbeats (waited on the vehicle clock).
+        assert attitude_at(conn, sim_time(conn) + 1.0, timeout=10)
     assert wait_mode(conn, LAND, armed=True, timeout=5) is not None
     assert wait_mode(conn, STANDBY, armed=False, timeout=10) is not None
 

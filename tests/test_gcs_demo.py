@@ -68,8 +68,14 @@ def elevation(screen):
     return float(m.group(1)) if m else None
 
 
-@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
-def test_demo_live_view_in_tmux(gcs_bin, vehicle_bin, tmp_path):  # noqa: F811
+@pytest.fixture(scope="module")
+def tmux_required():
+    """tmux drives the terminal: without it these tests fail loudly (CI installs it)."""
+    if shutil.which("tmux") is None:
+        pytest.fail("tmux is required for the heli-gcs demo tests: apt-get install tmux")
+
+
+def test_demo_live_view_in_tmux(tmux_required, gcs_bin, vehicle_bin, tmp_path):  # noqa: F811
     before = vehicle_pids()
     exit_file = tmp_path / "exit.txt"
     tmux = Tmux(f"heli-gcs-test-{os.getpid()}")
@@ -121,8 +127,7 @@ def test_demo_live_view_in_tmux(gcs_bin, vehicle_bin, tmp_path):  # noqa: F811
         tmux.run("kill-server", check=False)
 
 
-@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
-def test_demo_stops_its_vehicle_on_hangup(gcs_bin, vehicle_bin, tmp_path):  # noqa: F811
+def test_demo_stops_its_vehicle_on_hangup(tmux_required, gcs_bin, vehicle_bin, tmp_path):  # noqa: F811
     before = vehicle_pids()
     tmux = Tmux(f"heli-gcs-hup-{os.getpid()}")
     tmux.run("new-session", "-d", "-s", tmux.session, "-x", str(WIDTH), "-y", str(HEIGHT),

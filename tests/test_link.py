@@ -272,7 +272,7 @@ def test_tlog_has_both_directions_and_no_signatures(vehicle):
     # the session goes on.)
     with conn.heli_lock:
         conn.mav.setup_signing_send(1, 1, list(bytes.fromhex(KEY)), int((time.time() - 1420070400) * 1e5))
-    time.sleep(0.3)
+    # No sleep: the vehicle handles datagrams in order, so the ACK below comes after it.
     send_unknown_command(conn)
     assert wait_msg(conn, "COMMAND_ACK", 5, is_unsupported_ack) is not None
     assert v.stop() == 0, "vehicle did not exit cleanly on SIGTERM\n" + v.output()

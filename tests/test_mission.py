@@ -5,9 +5,10 @@ old mission kept, and a mission that goes on while no ground station is listenin
 import math
 import time
 
-from conftest import drain, heartbeats, send_heartbeat
-from vehicle_util import (HOLD, MISSION, arm, attitude_item, command, connect, delay_item,
-                          download, hb_period, mav, set_mode, upload, wait_mode, wait_msg)
+from conftest import drain, gcs, heartbeats, send_heartbeat
+from vehicle_util import (HOLD, MISSION, arm, attitude_at, attitude_item, command, connect,
+                          delay_item, download, hb_period, mav, set_mode, sim_time, upload,
+                          wait_mode, wait_msg)
 
 
 def test_upload_download_round_trip(vehicle):
@@ -96,8 +97,15 @@ def test_the_mission_goes_on_without_a_ground_station(vehicle):
     send_heartbeat(conn)
     arm(conn)
     assert set_mode(conn, MISSION).result == mav.MAV_RESULT_ACCEPTED
+    gone_at = sim_time(conn)
     conn.close()  # the ground station goes away: no heartbeats, nobody listening
-    time.sleep(2.5)  # 25 simulated seconds: longer than the failsafe timeout and the mission
+    # A silent observer (it never sends HEARTBEAT, so the vehicle hears no ground station)
+    # waits 25 simulated seconds: longer than the failsafe timeout and the mission.
+    observer = gcs(v.port, source_system=251)
+    with observer.heli_lock:
+        observer.mav.param_request_read_send(1, 1, b"REF_WN", -1)
+    assert attitude_at(observer, gone_at + 25.0, timeout=25.0 / speed + 15) is not None
+    observer.close()
     conn2 = connect(v)
     cur = wait_msg(conn2, "MISSION_CURRENT", timeout=5)
     assert cur.mission_state == mav.MISSION_STATE_COMPLETE, cur
