@@ -13,6 +13,8 @@ use heli_gcs::cli::{self, session::LinkOpts};
 struct Cli {
     #[command(flatten)]
     link: LinkOpts,
+    #[command(flatten)]
+    log: heli_diag::LogArgs,
     #[command(subcommand)]
     command: Option<Top>,
 }
@@ -27,6 +29,13 @@ enum Top {
 
 fn main() -> ExitCode {
     let args = Cli::parse();
+    // The live view owns the terminal: diagnostics there only when asked for (redirect
+    // stderr to a file), everywhere else warnings and errors by default.
+    let default = match args.command {
+        None | Some(Top::Demo(_)) => heli_diag::LogLevel::Off,
+        Some(Top::Script(_)) => heli_diag::LogLevel::Warn,
+    };
+    heli_diag::init(&args.log, default);
     let result = match &args.command {
         None => heli_gcs::tui::interactive(&args.link, || None, |_| Ok(())),
         Some(Top::Demo(d)) => heli_gcs::demo::run(&args.link, d),

@@ -19,6 +19,8 @@ use heli_sim::{Profile, Scenario};
     about = "Simulator of a 3-DOF lab helicopter"
 )]
 struct Cli {
+    #[command(flatten)]
+    log: heli_diag::LogArgs,
     #[command(subcommand)]
     command: Command,
 }
@@ -62,6 +64,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    heli_diag::init(&cli.log, heli_diag::LogLevel::Warn);
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -10,6 +10,8 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(name = "heli-vehicle", version, about)]
 struct Cli {
+    #[command(flatten)]
+    log: heli_diag::LogArgs,
     #[command(subcommand)]
     command: Command,
 }
@@ -29,7 +31,9 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let result = match Cli::parse().command {
+    let cli = Cli::parse();
+    heli_diag::init(&cli.log, heli_diag::LogLevel::Info);
+    let result = match cli.command {
         Command::Evaluate(args) => cli::evaluate::run(args),
         Command::Tune(args) => cli::tune::run(args),
         Command::Montecarlo(args) => cli::montecarlo::run(args),

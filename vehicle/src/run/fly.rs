@@ -58,7 +58,7 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
     let plant = SimPlant::new(&cfg.profile, cfg.seed)?;
     let start = load_params(&profile, cfg.params.as_deref(), cfg.controller);
     for n in &start.notes {
-        eprintln!("heli-vehicle: {n}");
+        tracing::warn!("{n}");
     }
     let link_cfg = LinkConfig {
         endpoints: cfg.endpoints.clone(),
@@ -70,6 +70,7 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
     };
     let link = Link::bind(link_cfg).await?;
     let addrs: Vec<String> = link.local_addrs().iter().map(|a| a.to_string()).collect();
+    // The operator's start-up line (where to connect), not a diagnostic: always printed.
     eprintln!(
         "heli-vehicle: system {} on {} ({}), profile {}, {} Hz, speed {:?}",
         cfg.system_id,
@@ -282,7 +283,7 @@ impl Flight {
     fn save_params(&mut self) {
         let Some(path) = &self.persist else { return };
         if let Err(e) = file::save(path, &self.vehicle.params().to_map()) {
-            eprintln!("heli-vehicle: {e}");
+            tracing::error!("{e}");
             self.vehicle
                 .announce(MavSeverity::MAV_SEVERITY_ERROR, "cannot save parameters");
         }
