@@ -11,14 +11,17 @@ use serde::{Deserialize, Serialize};
 use crate::error::invalid;
 use crate::{SimError, toml_io};
 
-/// Built-in profiles: (name, TOML text). The name must match the file's `name` field.
-const BUILTINS: [(&str, &str); 2] = [
-    ("paper", include_str!("../profiles/paper.toml")),
-    ("rig", include_str!("../profiles/rig.toml")),
-];
+/// Built-in profiles (`sim/profiles/<name>.toml`); each name matches its file's `name` field.
+const BUILTINS: (&[&str], &[&str]) = toml_io::builtins!("profiles": "paper", "rig");
 
-/// Names of [`BUILTINS`], in the same order.
-const BUILTIN_NAMES: [&str; 2] = ["paper", "rig"];
+impl toml_io::DataFile for Profile {
+    const KIND: &'static str = "profile";
+    const NAMES: &'static [&'static str] = BUILTINS.0;
+    const TEXTS: &'static [&'static str] = BUILTINS.1;
+    fn validate(&self) -> Result<(), SimError> {
+        Profile::validate(self)
+    }
+}
 
 /// One simulation profile. Angles in rad, forces in N, times in s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -117,44 +120,27 @@ fn pos_inf() -> f64 {
 impl Profile {
     /// A built-in profile by name (see [`Profile::builtin_names`]).
     pub fn builtin(name: &str) -> Result<Profile, SimError> {
-        let (_, text) = BUILTINS
-            .iter()
-            .find(|(n, _)| *n == name)
-            .ok_or_else(|| unknown(name))?;
-        Self::parse(text, &format!("builtin profile {name}"))
+        toml_io::builtin(name)
     }
 
     /// Names of the built-in profiles: `paper`, `rig`.
     pub fn builtin_names() -> &'static [&'static str] {
-        &BUILTIN_NAMES
+        BUILTINS.0
     }
 
-    /// Load and validate a profile from a TOML file.
+    /// Load and validate a profile from a TOML file (which may `extends` a built-in).
     pub fn load(path: &Path) -> Result<Profile, SimError> {
-        let text = toml_io::read(path)?;
-        Self::parse(&text, &path.display().to_string())
+        toml_io::load(path)
     }
 
     /// Parse and validate a profile from TOML text.
     pub fn from_toml_str(s: &str) -> Result<Profile, SimError> {
-        Self::parse(s, "<string>")
+        toml_io::parse(s, "<string>")
     }
 
     /// A built-in name if it is one, otherwise a path to a TOML file.
     pub fn resolve(name_or_path: &str) -> Result<Profile, SimError> {
-        if BUILTIN_NAMES.contains(&name_or_path) {
-            return Self::builtin(name_or_path);
-        }
-        if toml_io::looks_like_path(name_or_path) {
-            return Self::load(Path::new(name_or_path));
-        }
-        Err(unknown(name_or_path))
-    }
-
-    fn parse(text: &str, origin: &str) -> Result<Profile, SimError> {
-        let p: Profile = toml_io::parse(text, origin)?;
-        p.validate().map_err(|e| e.in_origin(origin))?;
-        Ok(p)
+        toml_io::resolve(name_or_path)
     }
 
     /// Check every value: finite where it must be, positive rates and counts, ordered limits
@@ -235,14 +221,6 @@ impl Profile {
             return Err(invalid(o, "control_limit", u, "> 0 (inf = no saturation)"));
         }
         Ok(())
-    }
-}
-
-fn unknown(name: &str) -> SimError {
-    SimError::UnknownBuiltin {
-        kind: "profile",
-        name: name.to_string(),
-        accepted: BUILTIN_NAMES.join(", "),
     }
 }
 

@@ -13,14 +13,18 @@ use serde::{Deserialize, Serialize};
 use crate::error::invalid;
 use crate::{HeliParams, SimError, toml_io};
 
-const BUILTINS: [(&str, &str); 4] = [
-    ("nominal", include_str!("../scenarios/nominal.toml")),
-    ("mass-double", include_str!("../scenarios/mass-double.toml")),
-    ("mass-half", include_str!("../scenarios/mass-half.toml")),
-    ("disturbance", include_str!("../scenarios/disturbance.toml")),
-];
+/// Built-in scenarios (`sim/scenarios/<name>.toml`): the paper's four tests, in its order.
+const BUILTINS: (&[&str], &[&str]) =
+    toml_io::builtins!("scenarios": "nominal", "mass-double", "mass-half", "disturbance");
 
-const BUILTIN_NAMES: [&str; 4] = ["nominal", "mass-double", "mass-half", "disturbance"];
+impl toml_io::DataFile for Scenario {
+    const KIND: &'static str = "scenario";
+    const NAMES: &'static [&'static str] = BUILTINS.0;
+    const TEXTS: &'static [&'static str] = BUILTINS.1;
+    fn validate(&self) -> Result<(), SimError> {
+        Scenario::validate(self)
+    }
+}
 
 /// One test run. Times in s from the start of the run, angles in rad.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -185,54 +189,38 @@ fn one() -> f64 {
 impl Scenario {
     /// A built-in scenario by name (see [`Scenario::builtin_names`]).
     pub fn builtin(name: &str) -> Result<Scenario, SimError> {
-        let (_, text) = BUILTINS
-            .iter()
-            .find(|(n, _)| *n == name)
-            .ok_or_else(|| unknown(name))?;
-        Self::parse(text, &format!("builtin scenario {name}"))
+        toml_io::builtin(name)
     }
 
     /// `nominal`, `mass-double`, `mass-half`, `disturbance`.
     pub fn builtin_names() -> &'static [&'static str] {
-        &BUILTIN_NAMES
+        BUILTINS.0
     }
 
     /// The paper's four tests, in the paper's order.
     pub fn paper() -> Vec<Scenario> {
         // The files are compiled in and every one is loaded by the tests, so a failure here is
         // a build defect, not bad input.
-        BUILTIN_NAMES
+        BUILTINS
+            .0
             .iter()
             .map(|n| Self::builtin(n).expect("built-in scenario files are valid (tested)"))
             .collect()
     }
 
-    /// Load and validate a scenario from a TOML file.
+    /// Load and validate a scenario from a TOML file (which may `extends` a built-in).
     pub fn load(path: &Path) -> Result<Scenario, SimError> {
-        let text = toml_io::read(path)?;
-        Self::parse(&text, &path.display().to_string())
+        toml_io::load(path)
     }
 
     /// Parse and validate a scenario from TOML text.
     pub fn from_toml_str(s: &str) -> Result<Scenario, SimError> {
-        Self::parse(s, "<string>")
+        toml_io::parse(s, "<string>")
     }
 
     /// A built-in name if it is one, otherwise a path to a TOML file.
     pub fn resolve(name_or_path: &str) -> Result<Scenario, SimError> {
-        if BUILTIN_NAMES.contains(&name_or_path) {
-            return Self::builtin(name_or_path);
-        }
-        if toml_io::looks_like_path(name_or_path) {
-            return Self::load(Path::new(name_or_path));
-        }
-        Err(unknown(name_or_path))
-    }
-
-    fn parse(text: &str, origin: &str) -> Result<Scenario, SimError> {
-        let s: Scenario = toml_io::parse(text, origin)?;
-        s.validate().map_err(|e| e.in_origin(origin))?;
-        Ok(s)
+        toml_io::resolve(name_or_path)
     }
 
     /// The factor applied to the inertias: `inertia_factor`, else `mass_factor`.
@@ -321,13 +309,5 @@ impl Scenario {
             }
         }
         Ok(())
-    }
-}
-
-fn unknown(name: &str) -> SimError {
-    SimError::UnknownBuiltin {
-        kind: "scenario",
-        name: name.to_string(),
-        accepted: BUILTIN_NAMES.join(", "),
     }
 }

@@ -404,3 +404,52 @@ fn missing_files_name_the_path() {
     let e = Scenario::load(Path::new("/nonexistent/x.toml")).unwrap_err();
     assert!(e.to_string().contains("/nonexistent/x.toml"), "{e}");
 }
+
+#[test]
+fn rig_noisy_is_the_rig_plus_noise_through_extends() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/profiles/rig-noisy.toml");
+    let noisy = Profile::resolve(path).unwrap();
+    let mut rig = Profile::builtin("rig").unwrap();
+    assert_ne!(noisy.sensors.noise_std, rig.sensors.noise_std);
+    rig.name = noisy.name.clone();
+    rig.description = noisy.description.clone();
+    rig.sensors.noise_std = noisy.sensors.noise_std;
+    assert_eq!(noisy, rig, "everything but the noise comes from the rig");
+}
+
+#[test]
+fn extends_overrides_nested_tables_key_by_key_and_still_validates() {
+    let p =
+        Profile::from_toml_str("extends = \"rig\"\nname = \"weak\"\n[rotors]\nthrust_max = 2.0\n")
+            .unwrap();
+    assert_eq!(p.rotors.thrust_max, 2.0);
+    assert_eq!(
+        p.rotors.thrust_min, -2.85,
+        "the rest of [rotors] is the rig's"
+    );
+    assert!(p.stops.is_some());
+    let e = Profile::from_toml_str("extends = \"rig\"\n[rotors]\nlag_tau = nan\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("lag_tau"), "{e}");
+    let s = Scenario::from_toml_str("extends = \"nominal\"\nname = \"long\"\nduration = 20.0\n")
+        .unwrap();
+    assert_eq!(s.steps, Scenario::builtin("nominal").unwrap().steps);
+    assert_eq!(s.duration, 20.0);
+}
+
+#[test]
+fn extends_names_only_builtins_and_typos_are_explained() {
+    let e = Profile::from_toml_str("extends = \"rgi\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("rgi") && e.contains("paper, rig"), "{e}");
+    let e = Profile::from_toml_str("extends = 3\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("extends"), "{e}");
+    let e = Profile::from_toml_str("extends = \"rig\"\nbogus = 1\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("bogus"), "unknown fields still refused: {e}");
+}
