@@ -1,11 +1,13 @@
 """Diagnostics of the vehicle: the tracing subscriber on stderr (`--log-level`, RUST_LOG)."""
 
 import os
+import socket
 import subprocess
 import time
 from pathlib import Path
 
-from vehicle_util import connect
+from conftest import heartbeats, send_heartbeat
+from vehicle_util import connect, mav, wait_msg, wait_text
 
 CORRUPT = "garbage [[[\n"
 
@@ -60,3 +62,57 @@ def test_rust_log_is_honoured_and_a_bad_one_is_reported(vehicle_bin, run_support
     bad = run_briefly(vehicle_bin, params, "heli=notalevel")
     assert "RUST_LOG" in bad and "ignored" in bad, bad
     assert "corrupt" in bad, bad  # fell back to the default level, not to silence
+
+
+# SYS_STATUS health bits (MAV_SYS_STATUS_SENSOR_*).
+MOTOR_OUTPUTS = 0x8000
+LOGGING = 0x1000000
+
+
+def test_sys_status_drop_rate_counts_garbage_from_the_real_link_counters(vehicle):
+    v = vehicle()
+    conn = connect(v)
+    ss = wait_msg(conn, "SYS_STATUS", timeout=3)
+    assert ss is not None and ss.drop_rate_comm == 0 and ss.errors_comm == 0
+    # 30 junk datagrams (not MAVLink at all) and 30 truncated frames, with our heartbeats
+    # as the good traffic: the drop rate must show it within the 5 s window.
+    junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    frame = conn.mav.heartbeat_encode(6, 8, 0, 0, 0).pack(conn.mav)
+    for _ in range(30):
+        junk.sendto(b"\x00hello, not mavlink", ("127.0.0.1", v.port))
+        junk.sendto(frame[:-3], ("127.0.0.1", v.port))
+        send_heartbeat(conn)
+    junk.close()
+    ss = wait_msg(conn, "SYS_STATUS", timeout=3, cond=lambda m: m.errors_comm >= 60)
+    assert ss is not None, v.output()
+    assert 1000 <= ss.drop_rate_comm <= 10000, ss.drop_rate_comm
+    # No faults of the loop, the plant or the log: those health bits stay set.
+    assert ss.onboard_control_sensors_health & MOTOR_OUTPUTS
+    assert ss.errors_count2 == 0 and ss.errors_count3 == 0
+
+
+def test_tlog_write_failure_is_told_to_the_ground_station(vehicle):
+    # /dev/full: the open works, every write fails (a full disk). Faster clock = more
+    # telemetry, so the 64 KiB log buffer reaches the device within seconds.
+    v = vehicle(speed="10", extra=["--log", "/dev/full"])
+    conn = connect(v)
+    with heartbeats(conn, period=0.2):
+        text = wait_text(conn, "tlog write failed", timeout=30)
+        assert text is not None, v.output()
+        assert text.severity == mav.MAV_SEVERITY_ERROR
+        ss = wait_msg(conn, "SYS_STATUS", timeout=3)
+    assert ss is not None
+    assert ss.onboard_control_sensors_present & LOGGING
+    assert not ss.onboard_control_sensors_health & LOGGING
+    assert v.alive(), "a failed log must not stop the vehicle"
+
+
+def test_unusable_parameter_file_is_reminded_to_a_late_ground_station(vehicle, tmp_path):
+    v = vehicle(speed="10", params=corrupt_params(tmp_path, "late.toml"))
+    time.sleep(0.5)  # the start-up text has gone to nobody
+    conn = connect(v)
+    with heartbeats(conn, period=0.2):
+        # Reminded every 30 s of vehicle time: 3 s at --speed 10.
+        text = wait_text(conn, "parameter file unusable", timeout=10)
+    assert text is not None, v.output()
+    assert text.severity == mav.MAV_SEVERITY_ERROR

@@ -4,9 +4,11 @@
 //!   paper's adaptive interval type-2 fuzzy controller and its baselines).
 //! - [`plant`]: the seam to what flies; [`pilot`]: estimator + reference + controller.
 //! - [`link`]: the UDP MAVLink link layer (peers, signing, `.tlog`).
+//! - [`health`]: the link's, pacer's and plant's counters as SYS_STATUS and STATUSTEXT.
 
 pub mod control;
 pub mod eval;
+pub mod health;
 pub mod link;
 pub mod mav;
 pub mod params;

@@ -1,6 +1,7 @@
 //! The plant seam the vehicle owns: whatever flies (the in-process simulator now, a
 //! simulator over a MAVLink HIL link or the real rig later) is stepped through [`Plant`].
 
+use crate::health::PlantFaults;
 use heli_sim::{HeliParams, Profile, Scenario, Simulator};
 
 /// What the vehicle can measure of the helicopter.
@@ -22,6 +23,10 @@ pub trait Plant: Send {
     fn measure(&mut self) -> PlantMeasurement;
     /// Plant time, s.
     fn time(&self) -> f64;
+    /// Commands refused so far (for SYS_STATUS and STATUSTEXT); none by default.
+    fn faults(&self) -> PlantFaults {
+        PlantFaults::default()
+    }
 }
 
 /// The in-process simulator as a [`Plant`].
@@ -74,5 +79,29 @@ impl Plant for SimPlant {
 
     fn time(&self) -> f64 {
         self.sim.time()
+    }
+
+    fn faults(&self) -> PlantFaults {
+        PlantFaults {
+            rejected_steps: self.sim.rejected_steps(),
+            nonfinite_commands: self.sim.nonfinite_commands(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sim_plant_reports_rejected_steps_and_nonfinite_commands() {
+        let mut p = SimPlant::new("paper", 0).unwrap();
+        assert_eq!(p.faults(), PlantFaults::default());
+        p.step(f64::NAN, 0.0, 0.01);
+        p.step(0.0, 0.0, -1.0);
+        p.step(0.0, 0.0, f64::INFINITY);
+        let f = p.faults();
+        assert_eq!(f.nonfinite_commands, 1);
+        assert_eq!(f.rejected_steps, 2);
     }
 }

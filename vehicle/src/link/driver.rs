@@ -200,9 +200,17 @@ impl Link {
         }
     }
 
-    /// Counters so far.
+    /// Counters so far (the core's, plus the log file's failures).
     pub fn stats(&self) -> LinkStats {
-        self.core.stats()
+        LinkStats {
+            tlog_errors: self.tlog.as_ref().map_or(0, TlogFile::errors),
+            ..self.core.stats()
+        }
+    }
+
+    /// Whether a `.tlog` was opened (`--log`), working or not.
+    pub fn logging(&self) -> bool {
+        self.tlog.is_some()
     }
 
     /// Set or clear the signing key (SETUP_SIGNING; the state machine decides whether to).

@@ -134,3 +134,25 @@ async fn bind_refuses_broadcast_sysid_and_busy_ports() {
     let err = Link::bind(cfg).await.expect_err("port in use");
     assert!(format!("{err:#}").contains("udpin:127.0.0.1:"), "{err:#}");
 }
+
+#[tokio::test]
+async fn tlog_write_failure_is_counted_once_and_the_link_keeps_sending() {
+    // /dev/full accepts the open and fails every write with ENOSPC: the disk-full case.
+    let target = UdpSocket::bind(loopback0()).await.expect("bind target");
+    let mut cfg = LinkConfig::new(vec![Endpoint::UdpOut(target.local_addr().expect("addr"))]);
+    cfg.tlog = Some("/dev/full".into());
+    let mut link = Link::bind(cfg).await.expect("binds");
+    assert!(link.logging());
+    assert_eq!(link.stats().tlog_errors, 0);
+    // More than the 64 KiB buffer of records, so the buffer reaches the device.
+    for i in 0..5000u32 {
+        link.send(Destination::All, &heartbeat(i)).await;
+    }
+    assert_eq!(
+        link.stats().tlog_errors,
+        1,
+        "logging stops at the first failure"
+    );
+    assert_eq!(link.stats().sent, 5000);
+    assert!(matches!(gcs_recv(&target).await, MavMessage::HEARTBEAT(_)));
+}

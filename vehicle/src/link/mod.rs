@@ -137,6 +137,8 @@ pub struct LinkStats {
     pub send_errors: u64,
     /// Outbound messages that could not be serialized.
     pub encode_errors: u64,
+    /// `.tlog` write or flush failures (logging stops at the first write failure).
+    pub tlog_errors: u64,
 }
 
 #[cfg(test)]

@@ -14,6 +14,7 @@ use anyhow::Context;
 pub(crate) struct TlogFile {
     path: PathBuf,
     out: Option<BufWriter<File>>,
+    errors: u64,
 }
 
 impl TlogFile {
@@ -23,6 +24,7 @@ impl TlogFile {
         Ok(TlogFile {
             path: path.to_owned(),
             out: Some(BufWriter::with_capacity(64 * 1024, file)),
+            errors: 0,
         })
     }
 
@@ -35,7 +37,13 @@ impl TlogFile {
                 self.path.display()
             );
             self.out = None;
+            self.errors += 1;
         }
+    }
+
+    /// Write and flush failures so far.
+    pub(crate) fn errors(&self) -> u64 {
+        self.errors
     }
 
     pub(crate) fn flush(&mut self) {
@@ -43,6 +51,7 @@ impl TlogFile {
             && let Err(e) = out.flush().and_then(|()| out.get_ref().sync_data())
         {
             tracing::error!("tlog {}: flush failed: {e}", self.path.display());
+            self.errors += 1;
         }
     }
 }

@@ -58,6 +58,8 @@ pub struct Snapshot {
     pub zeta_e: f64,
     /// Running ζ_c = ∫(v1² + v2² + u2²) dt since arming (eq. 31b).
     pub zeta_c: f64,
+    /// Link, loop and plant health for SYS_STATUS.
+    pub health: crate::health::Health,
 }
 
 impl Snapshot {

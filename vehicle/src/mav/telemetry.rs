@@ -12,6 +12,7 @@
 use super::mission::runner::RunState;
 use super::streams::id;
 use super::{Identity, Snapshot, VehicleLink};
+use crate::health::Health;
 use heli_protocol::FlightMode;
 use heli_protocol::MavMessage;
 use heli_protocol::angles::{Euler, TYPE_MASK_IGNORE_THROTTLE, quaternion_from_euler, wrap_pi};
@@ -105,6 +106,49 @@ pub fn available_modes(index: u16) -> Vec<MavMessage> {
         .collect()
 }
 
+/// SYS_STATUS from the real counters: present = the control chain (and LOGGING with
+/// `--log`); enabled = the control chain while armed, LOGGING while logging; health bits
+/// cleared by loop overruns (rate control, attitude stabilization), plant refusals (motor
+/// outputs) and a failed log. Drop rate and error counts as [`Health`] documents them.
+pub fn sys_status(h: &Health, armed: bool) -> MavMessage {
+    use MavSysStatusSensor as S;
+    let control = S::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+        | S::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+        | S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS;
+    let logging = if h.logging.is_some() {
+        S::MAV_SYS_STATUS_LOGGING
+    } else {
+        S::empty()
+    };
+    let mut healthy = control | logging;
+    if !h.control_ok {
+        healthy -= S::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+            | S::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION;
+    }
+    if !h.motors_ok {
+        healthy -= S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS;
+    }
+    if h.logging == Some(false) {
+        healthy -= S::MAV_SYS_STATUS_LOGGING;
+    }
+    let enabled = if armed { control } else { S::empty() };
+    MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+        onboard_control_sensors_present: control | logging,
+        onboard_control_sensors_enabled: enabled | logging,
+        onboard_control_sensors_health: healthy,
+        voltage_battery: u16::MAX,
+        current_battery: -1,
+        battery_remaining: -1,
+        drop_rate_comm: h.drop_rate_comm,
+        errors_comm: h.errors_comm,
+        errors_count1: h.errors_count[0],
+        errors_count2: h.errors_count[1],
+        errors_count3: h.errors_count[2],
+        errors_count4: h.errors_count[3],
+        ..Default::default()
+    })
+}
+
 fn ms(now: f64) -> u32 {
     (now * 1000.0).round().clamp(0.0, u32::MAX as f64) as u32
 }
@@ -140,25 +184,7 @@ impl VehicleLink {
         let r = snap.rates;
         match msg {
             id::HEARTBEAT => vec![self.heartbeat()],
-            id::SYS_STATUS => {
-                let control = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-                    | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-                    | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS;
-                let enabled = if self.armed() {
-                    control
-                } else {
-                    MavSysStatusSensor::empty()
-                };
-                vec![MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-                    onboard_control_sensors_present: control,
-                    onboard_control_sensors_enabled: enabled,
-                    onboard_control_sensors_health: control,
-                    voltage_battery: u16::MAX,
-                    current_battery: -1,
-                    battery_remaining: -1,
-                    ..Default::default()
-                })]
-            }
+            id::SYS_STATUS => vec![sys_status(&snap.health, self.armed())],
             id::SYSTEM_TIME => vec![MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
                 time_unix_usec: if self.id.unix_epoch_us == 0 {
                     0
@@ -275,5 +301,66 @@ impl VehicleLink {
             })],
             _ => Vec::new(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn status(h: &Health, armed: bool) -> SYS_STATUS_DATA {
+        match sys_status(h, armed) {
+            MavMessage::SYS_STATUS(s) => s,
+            m => panic!("not SYS_STATUS: {m:?}"),
+        }
+    }
+
+    #[test]
+    fn sys_status_carries_the_real_counters_and_health_bits() {
+        use MavSysStatusSensor as S;
+        let ok = status(&Health::default(), false);
+        assert_eq!(ok.drop_rate_comm, 0);
+        assert_eq!(
+            ok.onboard_control_sensors_health,
+            ok.onboard_control_sensors_present
+        );
+        assert!(ok.onboard_control_sensors_enabled.is_empty());
+        assert!(
+            !ok.onboard_control_sensors_present
+                .contains(S::MAV_SYS_STATUS_LOGGING)
+        );
+        let bad = Health {
+            drop_rate_comm: 1234,
+            errors_comm: 7,
+            errors_count: [1, 2, 3, 4],
+            control_ok: false,
+            motors_ok: false,
+            logging: Some(false),
+        };
+        let s = status(&bad, true);
+        assert_eq!(s.drop_rate_comm, 1234);
+        assert_eq!(s.errors_comm, 7);
+        assert_eq!(
+            [
+                s.errors_count1,
+                s.errors_count2,
+                s.errors_count3,
+                s.errors_count4
+            ],
+            [1, 2, 3, 4]
+        );
+        assert!(
+            s.onboard_control_sensors_present
+                .contains(S::MAV_SYS_STATUS_LOGGING)
+        );
+        assert!(
+            s.onboard_control_sensors_enabled
+                .contains(S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | S::MAV_SYS_STATUS_LOGGING)
+        );
+        assert!(
+            s.onboard_control_sensors_health.is_empty(),
+            "{:?}",
+            s.onboard_control_sensors_health
+        );
     }
 }

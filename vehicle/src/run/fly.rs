@@ -18,6 +18,7 @@ use super::indices::Indices;
 use super::pacer::{Pacer, Speed};
 use super::setup::{load_params, signing_key};
 use crate::control::Output;
+use crate::health::{Counters, Health, HealthMonitor};
 use crate::link::{DEFAULT_PEER_TIMEOUT, Destination, Inbound, Link, LinkConfig};
 use crate::mav::{Effect, Identity, Snapshot, VehicleLink};
 use crate::params::file;
@@ -49,6 +50,10 @@ struct Flight {
     last: Output,
     indices: Indices,
     measured: PlantMeasurement,
+    monitor: HealthMonitor,
+    health: Health,
+    /// Why the parameter file cannot be used (for SYS_STATUS's texts), if it cannot.
+    params_problem: Option<String>,
 }
 
 /// Build the plant, the pilot, the state machine and the link from `cfg`, then fly until
@@ -60,6 +65,12 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
     for n in &start.notes {
         tracing::warn!("{n}");
     }
+    // A file given but not to be written (corrupt or unreadable): the ground stations are
+    // reminded for the whole run that changes are not saved.
+    let params_problem = match (&cfg.params, &start.persist) {
+        (Some(p), None) => Some(format!("{} not usable", p.display())),
+        _ => None,
+    };
     let link_cfg = LinkConfig {
         endpoints: cfg.endpoints.clone(),
         system_id: cfg.system_id,
@@ -96,6 +107,7 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
             store: start.store,
             persist: start.persist,
             notes: start.notes,
+            params_problem,
             id,
             link,
         },
@@ -118,6 +130,9 @@ pub struct FlyParts {
     pub persist: Option<PathBuf>,
     /// Start-up problems to announce.
     pub notes: Vec<String>,
+    /// Why the parameter file given cannot be used, if it cannot (repeated to the ground
+    /// stations while it holds).
+    pub params_problem: Option<String>,
     /// Who we are.
     pub id: Identity,
     /// The link, bound.
@@ -162,12 +177,16 @@ pub async fn fly(
         last: Output::default(),
         indices: Indices::default(),
         measured: first,
+        monitor: HealthMonitor::default(),
+        health: Health::default(),
+        params_problem: parts.params_problem,
     };
     let mut pacer = Pacer::new(dt, speed);
     tokio::pin!(shutdown);
     let mut ticks: u64 = 0;
     'run: loop {
         let now = ticks as f64 * dt;
+        f.check_health(now, pacer.reanchored());
         f.control_tick(now, dt).await;
         ticks += 1;
         match pacer.next_deadline() {
@@ -211,6 +230,30 @@ impl Flight {
             weights: self.pilot.weights(),
             zeta_e: self.indices.zeta_e,
             zeta_c: self.indices.zeta_c,
+            health: self.health,
+        }
+    }
+
+    /// Read every counter, keep the SYS_STATUS view and announce what the monitor says.
+    fn check_health(&mut self, now: f64, reanchored: u64) {
+        let counters = Counters {
+            link: self.link.stats(),
+            logging: self.link.logging(),
+            reanchored,
+            plant: self.plant.faults(),
+            params_problem: self.params_problem.clone(),
+        };
+        let (health, notices) = self.monitor.update(now, &counters);
+        self.health = health;
+        for n in notices {
+            let severity = if n.error {
+                tracing::error!("{}", n.text);
+                MavSeverity::MAV_SEVERITY_ERROR
+            } else {
+                tracing::warn!("{}", n.text);
+                MavSeverity::MAV_SEVERITY_WARNING
+            };
+            self.vehicle.announce(severity, &n.text);
         }
     }
 
@@ -282,10 +325,16 @@ impl Flight {
 
     fn save_params(&mut self) {
         let Some(path) = &self.persist else { return };
-        if let Err(e) = file::save(path, &self.vehicle.params().to_map()) {
-            tracing::error!("{e}");
-            self.vehicle
-                .announce(MavSeverity::MAV_SEVERITY_ERROR, "cannot save parameters");
+        // The health monitor tells the ground stations (at once, then reminding), so a
+        // flood of PARAM_SETs on a full disk cannot flood them with STATUSTEXT.
+        match file::save(path, &self.vehicle.params().to_map()) {
+            Ok(()) => self.params_problem = None,
+            Err(e) => {
+                if self.params_problem.is_none() {
+                    tracing::error!("{e}");
+                }
+                self.params_problem = Some(format!("cannot save: {e}"));
+            }
         }
     }
 }
@@ -315,6 +364,7 @@ mod tests {
             store: crate::params::ParamStore::new(profile_gains(&profile)),
             persist: Some(params.clone()),
             notes: vec!["a note".into()],
+            params_problem: None,
             id: Identity {
                 system_id: 1,
                 component_id: 1,
