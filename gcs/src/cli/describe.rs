@@ -50,6 +50,8 @@ pub fn vehicle_json(v: &Vehicle, now: f64, lost_after: f64) -> Value {
         "loss": round(v.link.loss(), 4),
         "received": v.link.received_total,
         "lost": v.link.lost_total,
+        "refused_unsigned": v.link.refused_unsigned,
+        "refused_bad_signature": v.link.refused_bad_signature,
         "rate_hz": round(v.link.total_rate(now), 2),
         "rates_hz": rates,
     })
@@ -72,12 +74,16 @@ pub fn vehicle_line(v: &Vehicle, now: f64, lost_after: f64) -> String {
         Connection::Lost(age) => format!("LOST {age:.0}s"),
     };
     format!(
-        "sys {} {} {} link {} loss {:.1}% | ε {}/{} θ {}/{} ψ {}/{} deg | F {}/{} N | ζe {} ζc {}",
+        "sys {} {} {} link {} loss {:.1}%{} | ε {}/{} θ {}/{} ψ {}/{} deg | F {}/{} N | ζe {} ζc {}",
         v.system_id,
         v.mode_name(),
         if t.armed { "ARMED" } else { "disarmed" },
         link,
         100.0 * v.link.loss(),
+        match v.link.refused() {
+            0 => String::new(),
+            n => format!(" refused {n}"),
+        },
         f(a.map(|a| a[0]), 2),
         f(r.map(|r| r[0]), 2),
         f(a.map(|a| a[1]), 2),

@@ -11,8 +11,9 @@ use super::flight::emit;
 use super::session::{LinkOpts, Session};
 use crate::{plot, series, tlog_read};
 
-/// `record --out FILE --duration S`: every frame received (signatures stripped, key
-/// material never) as .tlog records stamped with the receive time.
+/// `record --out FILE --duration S`: every frame sent and every frame received and
+/// accepted (signatures stripped, key material never), in link order, as .tlog records
+/// stamped with the send or receive time.
 pub async fn record(opts: &LinkOpts, out: &Path, seconds: f64) -> anyhow::Result<()> {
     if !(seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0) {
         bail!("--duration {seconds}: expected seconds, more than 0 up to 86400");
@@ -31,7 +32,7 @@ pub async fn record(opts: &LinkOpts, out: &Path, seconds: f64) -> anyhow::Result
             }
             writer
                 .borrow_mut()
-                .write_all(&heli_protocol::tlog_record(r.unix_us, &r.raw))?;
+                .write_all(&heli_protocol::tlog_record(r.unix_us, r.raw))?;
             count.set(count.get() + 1);
             Ok(())
         }));
@@ -46,7 +47,7 @@ pub async fn record(opts: &LinkOpts, out: &Path, seconds: f64) -> anyhow::Result
     emit(
         opts,
         &format!(
-            "recorded {} frames ({seconds} s, vehicle {sysid} and any other heard) to {}",
+            "recorded {} frames sent and received ({seconds} s, vehicle {sysid} and any other heard) to {}",
             count.get(),
             out.display()
         ),

@@ -7,7 +7,7 @@ use anyhow::{Context, anyhow, bail};
 use heli_protocol::SigningKey;
 use heli_protocol::endpoint::Endpoint;
 
-use crate::link::{Link, Received};
+use crate::link::{Link, Refusal, Wire};
 use crate::model::tx::{Success, TxId};
 use crate::model::{Event, Gcs, GcsConfig};
 
@@ -79,8 +79,9 @@ impl LinkOpts {
     }
 }
 
-/// Called with every frame received (the recorder uses it).
-pub type FrameHook = Box<dyn FnMut(&Received) -> anyhow::Result<()>>;
+/// Called with every frame sent and every frame received and accepted, in the order they
+/// crossed the link (the recorder uses it).
+pub type FrameHook = Box<dyn FnMut(&Wire<'_>) -> anyhow::Result<()>>;
 
 /// The core on a link.
 pub struct Session {
@@ -121,7 +122,7 @@ impl Session {
         })
     }
 
-    /// Call `hook` with every frame received from now on.
+    /// Call `hook` with every frame sent or received from now on.
     pub fn set_hook(&mut self, hook: FrameHook) {
         self.hook = Some(hook);
     }
@@ -143,7 +144,16 @@ impl Session {
             self.gcs.tick(now);
             let out = self.gcs.take_outgoing();
             if !out.is_empty() {
-                self.link.send(&out).await?;
+                let sent = self.link.send(&out).await?;
+                if let Some(hook) = &mut self.hook {
+                    for s in &sent {
+                        hook(&Wire {
+                            msg_id: s.msg_id,
+                            raw: &s.raw,
+                            unix_us: s.unix_us,
+                        })?;
+                    }
+                }
             }
             self.events.extend(self.gcs.take_events());
             if done(&self.gcs, &self.events) {
@@ -154,9 +164,17 @@ impl Session {
                 return Ok(false);
             }
             // Wait for the next datagram, but no longer than one tick.
-            for r in self.link.recv(left.min(TICK)).await {
+            let received = self.link.recv(left.min(TICK)).await;
+            for r in self.link.take_refused() {
+                self.gcs.refused(&r.header, r.refusal == Refusal::Unsigned);
+            }
+            for r in received {
                 if let Some(hook) = &mut self.hook {
-                    hook(&r)?;
+                    hook(&Wire {
+                        msg_id: r.msg_id,
+                        raw: &r.raw,
+                        unix_us: r.unix_us,
+                    })?;
                 }
                 let now = self.now();
                 match &r.message {
@@ -164,6 +182,15 @@ impl Session {
                     Err(_) => self.gcs.receive_undecoded(&r.header, r.msg_id, now),
                 }
             }
+        }
+    }
+
+    /// ", N frames refused by signing" when there were any (the usual reason a vehicle that
+    /// runs is not heard: it does not sign, or signs with another key).
+    fn refused_note(&self) -> String {
+        match self.link.refused_total() {
+            0 => String::new(),
+            n => format!(" ({n} frames refused: unsigned or signed with another key)"),
         }
     }
 
@@ -189,12 +216,14 @@ impl Session {
                     heard.join(", ")
                 ),
                 Some(s) => anyhow!(
-                    "vehicle {s} not heard within {:.1} s; check --link, that the vehicle runs, and --signing-key if it signs",
-                    wait.as_secs_f64()
+                    "vehicle {s} not heard within {:.1} s{}; check --link, that the vehicle runs, and --signing-key if it signs",
+                    wait.as_secs_f64(),
+                    self.refused_note()
                 ),
                 None => anyhow!(
-                    "no vehicle heard within {:.1} s; check --link, that the vehicle runs, and --signing-key if it signs",
-                    wait.as_secs_f64()
+                    "no vehicle heard within {:.1} s{}; check --link, that the vehicle runs, and --signing-key if it signs",
+                    wait.as_secs_f64(),
+                    self.refused_note()
                 ),
             });
         }

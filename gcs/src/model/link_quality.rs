@@ -1,6 +1,7 @@
 //! Link quality of one vehicle as the ground station sees it: heartbeat age, packet loss
-//! from MAVLink sequence numbers, and message rates, all over a sliding window of the
-//! ground station's clock (`now`, seconds, passed in).
+//! from MAVLink sequence numbers, message rates, all over a sliding window of the ground
+//! station's clock (`now`, seconds, passed in), and the frames claiming to be from it that
+//! signing refused (unsigned or badly signed while we hold a key).
 //!
 //! Sequence numbers count per sender component, so each (component) stream is tracked on
 //! its own. A gap of `g` frames between two consecutive sequence numbers means `g` frames
@@ -33,6 +34,10 @@ pub struct LinkQuality {
     pub received_total: u64,
     /// Frames lost since first heard (from sequence gaps).
     pub lost_total: u64,
+    /// Frames claiming this vehicle that were refused as unsigned (we hold a key).
+    pub refused_unsigned: u64,
+    /// Frames claiming this vehicle that were refused for a wrong signature or timestamp.
+    pub refused_bad_signature: u64,
     last_heartbeat: Option<f64>,
     first_heard: Option<f64>,
 }
@@ -60,6 +65,20 @@ impl LinkQuality {
             lost_before: lost,
         });
         self.expire(now);
+    }
+
+    /// Count a frame refused by signing (it is not a received frame: no loss, no rate).
+    pub fn on_refused(&mut self, unsigned: bool) {
+        if unsigned {
+            self.refused_unsigned += 1;
+        } else {
+            self.refused_bad_signature += 1;
+        }
+    }
+
+    /// Frames refused by signing since first heard.
+    pub fn refused(&self) -> u64 {
+        self.refused_unsigned + self.refused_bad_signature
     }
 
     /// Note a HEARTBEAT at `now`.

@@ -123,6 +123,7 @@ pub struct Gcs {
     log: VecDeque<LogLine>,
     out: Vec<MavMessage>,
     events: Vec<Event>,
+    refused_unknown: u64,
 }
 
 impl Gcs {
@@ -137,6 +138,7 @@ impl Gcs {
             log: VecDeque::new(),
             out: Vec::new(),
             events: Vec::new(),
+            refused_unknown: 0,
         }
     }
 
@@ -181,6 +183,24 @@ impl Gcs {
     /// Events since the last call, in order.
     pub fn take_events(&mut self) -> Vec<Event> {
         std::mem::take(&mut self.events)
+    }
+
+    /// A frame claiming to be from `header.system_id` was refused by signing: counted in that
+    /// vehicle's link quality if we know it (an unsigned frame never introduces a vehicle),
+    /// else in [`Gcs::refused_unknown`].
+    pub fn refused(&mut self, header: &MavHeader, unsigned: bool) {
+        match u8::try_from(header.system_id)
+            .ok()
+            .and_then(|s| self.fleet.get_mut(&s))
+        {
+            Some(v) => v.link.on_refused(unsigned),
+            None => self.refused_unknown += 1,
+        }
+    }
+
+    /// Frames refused by signing from systems we do not know as vehicles.
+    pub fn refused_unknown(&self) -> u64 {
+        self.refused_unknown
     }
 
     /// A frame arrived that did not decode (unknown id, bad enum): it still counts for

@@ -129,6 +129,34 @@ fn packet_loss_from_sequence_numbers() {
 }
 
 #[test]
+fn frames_refused_by_signing_count_for_a_known_vehicle_and_never_introduce_one() {
+    let mut g = Gcs::new(GcsConfig::default(), 0.0);
+    g.refused(&header(1, 0), true);
+    assert!(
+        g.vehicles().is_empty(),
+        "a refused frame introduces no vehicle"
+    );
+    assert_eq!(g.refused_unknown(), 1);
+    g.receive(
+        &header(1, 0),
+        &vehicle_heartbeat(FlightMode::Standby, false),
+        0.0,
+    );
+    g.refused(&header(1, 1), true);
+    g.refused(&header(1, 2), false);
+    g.refused(&header(1, 3), false);
+    let v = g.vehicle(1).expect("vehicle");
+    assert_eq!(v.link.refused_unsigned, 1);
+    assert_eq!(v.link.refused_bad_signature, 2);
+    assert_eq!(v.link.refused(), 3);
+    assert_eq!(
+        v.link.received_total, 1,
+        "refused frames are not received frames"
+    );
+    assert_eq!(g.refused_unknown(), 1);
+}
+
+#[test]
 fn command_refusal_carries_the_vehicles_reason() {
     let mut g = Gcs::new(GcsConfig::default(), 0.0);
     g.receive(

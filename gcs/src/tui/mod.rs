@@ -25,7 +25,7 @@ use tokio::sync::mpsc;
 pub use app::{App, Control};
 
 use crate::cli::session::LinkOpts;
-use crate::link::{Link, Received};
+use crate::link::{Link, Received, Refusal, Refused};
 use crate::model::Gcs;
 
 /// Something the loop reacts to.
@@ -35,6 +35,8 @@ pub enum Input {
     Key(KeyEvent),
     /// A frame from the link.
     Frame(Box<Received>),
+    /// A frame signing refused (counted in link quality only).
+    Refused(Refused),
 }
 
 /// Apply `inputs` at `now`, tick the core, and draw if `redraw`. Returns whether to go on.
@@ -58,6 +60,7 @@ pub fn step<B: Backend>(
                 Ok(m) => gcs.receive(&r.header, m, now),
                 Err(_) => gcs.receive_undecoded(&r.header, r.msg_id, now),
             },
+            Input::Refused(r) => gcs.refused(&r.header, r.refusal == Refusal::Unsigned),
         }
     }
     gcs.tick(now);
@@ -161,6 +164,7 @@ pub fn interactive(
                 .into_iter()
                 .map(|r| Input::Frame(Box::new(r)))
                 .collect();
+            inputs.extend(link.take_refused().into_iter().map(Input::Refused));
             while let Ok(k) = keys.try_recv() {
                 inputs.push(Input::Key(k));
             }

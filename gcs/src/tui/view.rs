@@ -31,6 +31,18 @@ fn conn_span(v: &Vehicle, now: f64, lost_after: f64) -> Span<'static> {
     }
 }
 
+/// "refused N" in red when signing refused frames claiming this vehicle (a wrong key on one
+/// side, or someone else talking as the vehicle).
+fn refused_span(v: &Vehicle) -> Span<'static> {
+    match v.link.refused() {
+        0 => Span::raw(""),
+        n => Span::styled(
+            format!("  refused {n}"),
+            Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
+        ),
+    }
+}
+
 fn header(f: &mut Frame, area: Rect, app: &App, gcs: &Gcs, now: f64) {
     let cfg = gcs.config();
     let mut spans = vec![
@@ -92,6 +104,7 @@ fn state_panel(f: &mut Frame, area: Rect, v: &Vehicle, gcs: &Gcs, now: f64) {
                 100.0 * v.link.loss(),
                 v.link.total_rate(now)
             )),
+            refused_span(v),
         ]),
         Line::from(format!(
             "ATTITUDE {:.0} Hz  vehicle t {} s",
