@@ -45,12 +45,329 @@ pub fn derivative(p: &HeliParams, x: &State, u: &Inputs) -> State {
     ]
 }
 
-/// One classical fourth-order Runge–Kutta step of length `h` seconds.
+/// Largest angle increment, rad, for which a stage's sine and cosine come from the step's
+/// start values by the angle-sum formulas (see [`Model::rk4_step`]). At 1/32 rad the first
+/// dropped Taylor terms, δ⁸/8! and δ⁹/9!, are below 3·10⁻¹⁷: under one rounding of a value
+/// of order 1. A stage moves an angle by h/2 · rate, so at 1 kHz physics this covers rates up
+/// to 31 rad/s, far beyond flight; faster stages fall back to libm.
+const SMALL_ANGLE: f64 = 1.0 / 32.0;
+
+/// sin and cos of a small angle δ (|δ| ≤ [`SMALL_ANGLE`]) by their Taylor series to δ⁷ and δ⁶
+/// (Horner form, multiplications only).
+fn small_sin_cos(d: f64) -> (f64, f64) {
+    const S3: f64 = -1.0 / 6.0;
+    const S5: f64 = 1.0 / 120.0;
+    const S7: f64 = -1.0 / 5040.0;
+    const C2: f64 = -0.5;
+    const C4: f64 = 1.0 / 24.0;
+    const C6: f64 = -1.0 / 720.0;
+    let d2 = d * d;
+    let sin = d + d * d2 * (S3 + d2 * (S5 + d2 * S7));
+    let cos = 1.0 + d2 * (C2 + d2 * (C4 + d2 * C6));
+    (sin, cos)
+}
+
+/// sin and cos of a + δ, given sin a and cos a: the angle-sum formulas when |δ| ≤
+/// [`SMALL_ANGLE`] (no libm call), else `None` (the caller then uses libm).
+#[inline(always)]
+fn small_shift((sin_a, cos_a): (f64, f64), d: f64) -> Option<(f64, f64)> {
+    if d.abs() <= SMALL_ANGLE {
+        let (sd, cd) = small_sin_cos(d);
+        Some((sin_a * cd + cos_a * sd, cos_a * cd - sin_a * sd))
+    } else {
+        None
+    }
+}
+
+/// sin and cos of `to`, given those of a nearby angle `from`: [`small_shift`] by
+/// δ = to − from, else libm on `to`.
+#[inline(always)]
+fn moved_sin_cos(from: f64, sc: (f64, f64), to: f64) -> (f64, f64) {
+    small_shift(sc, to - from).unwrap_or_else(|| to.sin_cos())
+}
+
+/// The model with its constant coefficients folded once, so the integrator's stages do no
+/// divisions: ε̈ = a_g cos ε + a_ε cos θ u1, θ̈ = a_θ u2, ψ̈ = a_ψ cos ε sin θ u1 (eqs 1a–1c
+/// divided by the inertias; a_g = G/J_ε, a_ε = L_a/J_ε, a_θ = L_h/J_θ, a_ψ = L_a/J_ψ).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Model {
+    gravity: f64,
+    elevation: f64,
+    pitch: f64,
+    travel: f64,
+}
+
+impl Model {
+    /// Fold the coefficients of `p`.
+    pub fn new(p: &HeliParams) -> Self {
+        Self {
+            gravity: p.gravity_torque() / p.j_elevation,
+            elevation: p.l_a / p.j_elevation,
+            pitch: p.l_h / p.j_pitch,
+            travel: p.l_a / p.j_travel,
+        }
+    }
+
+    /// Eqs (1a)–(1c) at `x`, given cos ε and (sin θ, cos θ) of `x` (the tests' view of the folded model).
+    #[cfg(test)]
+    fn derivative_with(
+        &self,
+        x: &State,
+        u: &Inputs,
+        cos_eps: f64,
+        sin_cos_theta: (f64, f64),
+    ) -> State {
+        let u1 = u.front + u.back;
+        let (ae, ap) = self.accelerations(u1, &u.accel_disturbance, cos_eps, sin_cos_theta);
+        [
+            x[3],
+            x[4],
+            x[5],
+            ae,
+            self.pitch * (u.front - u.back) + u.accel_disturbance[PITCH],
+            ap,
+        ]
+    }
+
+    /// ε̈ and ψ̈ (eqs 1a, 1b) for total thrust `u1`, given the trigonometry of ε and θ.
+    #[inline(always)]
+    fn accelerations(
+        &self,
+        u1: f64,
+        d: &[f64; 3],
+        cos_eps: f64,
+        (sin_theta, cos_theta): (f64, f64),
+    ) -> (f64, f64) {
+        (
+            self.gravity * cos_eps + self.elevation * cos_theta * u1 + d[ELEVATION],
+            self.travel * cos_eps * sin_theta * u1 + d[TRAVEL],
+        )
+    }
+
+    /// The RK4 stage at x + s·k of the previous stage k (rates `r_prev`, accelerations
+    /// `ae_prev`, `ap_prev`): its rates x' + s·a_prev and accelerations at angles x + s·r_prev.
+    #[inline(always)]
+    fn stage(
+        &self,
+        x: &Start,
+        d: &[f64; 3],
+        s: f64,
+        r_prev: (f64, f64),
+        ae_prev: f64,
+        ap_prev: f64,
+    ) -> ((f64, f64, f64), f64, f64) {
+        let (de, dt) = (s * r_prev.0, s * r_prev.1);
+        let cos_eps = small_shift(x.se, de).map_or_else(|| (x.eps + de).cos(), |sc| sc.1);
+        let sct = small_shift(x.st, dt).unwrap_or_else(|| (x.theta + dt).sin_cos());
+        let r = (
+            x.rates.0 + s * ae_prev,
+            x.rates.1 + s * x.a_theta,
+            x.rates.2 + s * ap_prev,
+        );
+        let (ae, ap) = self.accelerations(x.u1, d, cos_eps, sct);
+        (r, ae, ap)
+    }
+
+    /// One classical fourth-order Runge–Kutta step of length `h` seconds of eqs (1a)–(1c).
+    pub fn rk4_step(&self, x: &State, u: &Inputs, h: f64) -> State {
+        self.rk4_step_trig(x, &Trig::of(x), u, h).0
+    }
+
+    /// [`Model::rk4_step`] given the trigonometry of `x`; also returns that of the new state,
+    /// so a caller taking several steps in a row calls libm only for the first.
+    ///
+    /// Written out stage by stage for speed, with the same arithmetic as the textbook step:
+    /// each stage's angles are the start's plus s·(previous stage's rates), its rates the
+    /// start's plus s·(previous stage's accelerations); θ̈ is constant over the step (u2 is
+    /// held). Each stage's and the end's sine and cosine come from the start's by the
+    /// angle-sum formulas with a Taylor series for the small increment (`small_shift`),
+    /// accurate to rounding: no libm call at all for increments below [`SMALL_ANGLE`]. Results
+    /// differ from libm on every stage in the last bits only.
+    pub fn rk4_step_trig(&self, x: &State, trig: &Trig, u: &Inputs, h: f64) -> (State, Trig) {
+        let (eps, theta) = (x[ELEVATION], x[PITCH]);
+        let (x_de, x_dt, x_dp) = (x[3], x[4], x[5]);
+        let u1 = u.front + u.back;
+        let d = &u.accel_disturbance;
+        let a_theta = self.pitch * (u.front - u.back) + d[PITCH];
+        let (se, st) = (trig.elevation, trig.pitch);
+        // Stage 1 at x.
+        let (ae1, ap1) = self.accelerations(u1, d, se.1, st);
+        let start = Start {
+            eps,
+            theta,
+            se,
+            st,
+            rates: (x_de, x_dt, x_dp),
+            u1,
+            a_theta,
+        };
+        let h2 = h / 2.0;
+        let (r2, ae2, ap2) = self.stage(&start, d, h2, (x_de, x_dt), ae1, ap1);
+        let (r3, ae3, ap3) = self.stage(&start, d, h2, (r2.0, r2.1), ae2, ap2);
+        let (r4, ae4, ap4) = self.stage(&start, d, h, (r3.0, r3.1), ae3, ap3);
+        let h6 = h / 6.0;
+        let next = [
+            eps + h6 * (x_de + 2.0 * r2.0 + 2.0 * r3.0 + r4.0),
+            theta + h6 * (x_dt + 2.0 * r2.1 + 2.0 * r3.1 + r4.1),
+            x[TRAVEL] + h6 * (x_dp + 2.0 * r2.2 + 2.0 * r3.2 + r4.2),
+            x_de + h6 * (ae1 + 2.0 * ae2 + 2.0 * ae3 + ae4),
+            x_dt + h6 * (a_theta + 2.0 * a_theta + 2.0 * a_theta + a_theta),
+            x_dp + h6 * (ap1 + 2.0 * ap2 + 2.0 * ap3 + ap4),
+        ];
+        let trig = Trig {
+            elevation: moved_sin_cos(eps, se, next[ELEVATION]),
+            pitch: moved_sin_cos(theta, st, next[PITCH]),
+        };
+        (next, trig)
+    }
+}
+
+/// What every stage of one RK4 step needs of its start.
+struct Start {
+    eps: f64,
+    theta: f64,
+    se: (f64, f64),
+    st: (f64, f64),
+    rates: (f64, f64, f64),
+    u1: f64,
+    a_theta: f64,
+}
+
+/// (sin, cos) of ε and θ of a state: what [`Model::rk4_step_trig`] starts from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trig {
+    /// (sin ε, cos ε).
+    pub elevation: (f64, f64),
+    /// (sin θ, cos θ).
+    pub pitch: (f64, f64),
+}
+
+impl Trig {
+    /// By libm.
+    pub fn of(x: &State) -> Self {
+        Self {
+            elevation: x[ELEVATION].sin_cos(),
+            pitch: x[PITCH].sin_cos(),
+        }
+    }
+}
+
+/// One RK4 step of `p`'s model ([`Model::rk4_step`]); a caller stepping one plant many times
+/// should build the [`Model`] once.
 pub fn rk4_step(p: &HeliParams, x: &State, u: &Inputs, h: f64) -> State {
-    let add = |a: &State, k: &State, s: f64| -> State { std::array::from_fn(|i| a[i] + s * k[i]) };
-    let k1 = derivative(p, x, u);
-    let k2 = derivative(p, &add(x, &k1, h / 2.0), u);
-    let k3 = derivative(p, &add(x, &k2, h / 2.0), u);
-    let k4 = derivative(p, &add(x, &k3, h), u);
-    std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    Model::new(p).rk4_step(x, u, h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// RK4 written out with [`derivative`] (libm trigonometry on every stage, divisions in
+    /// every stage): the reference the fast step must agree with.
+    fn reference_rk4(p: &HeliParams, x: &State, u: &Inputs, h: f64) -> State {
+        let add =
+            |a: &State, k: &State, s: f64| -> State { std::array::from_fn(|i| a[i] + s * k[i]) };
+        let k1 = derivative(p, x, u);
+        let k2 = derivative(p, &add(x, &k1, h / 2.0), u);
+        let k3 = derivative(p, &add(x, &k2, h / 2.0), u);
+        let k4 = derivative(p, &add(x, &k3, h), u);
+        std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    }
+
+    #[test]
+    fn folded_coefficients_match_the_equations() {
+        let p = HeliParams::default();
+        let m = Model::new(&p);
+        let u = Inputs {
+            front: 2.5,
+            back: 1.7,
+            accel_disturbance: [0.1, -0.2, 0.3],
+        };
+        for x in [
+            [0.1, -0.3, 2.0, 0.5, -1.0, 0.2],
+            [-0.4, 0.9, -7.0, 0.0, 0.0, 0.0],
+        ] {
+            let a = derivative(&p, &x, &u);
+            let b = m.derivative_with(&x, &u, x[0].cos(), x[1].sin_cos());
+            for i in 0..6 {
+                assert!(
+                    (a[i] - b[i]).abs() < 1e-12 * (1.0 + a[i].abs()),
+                    "{i}: {} vs {}",
+                    a[i],
+                    b[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn small_angle_series_is_accurate_to_rounding_up_to_the_threshold() {
+        for k in -1000..=1000 {
+            let d = SMALL_ANGLE * f64::from(k) / 1000.0;
+            let (s, c) = small_sin_cos(d);
+            assert!(
+                (s - d.sin()).abs() <= 2.0 * f64::EPSILON * d.abs().max(f64::MIN_POSITIVE),
+                "sin {d}"
+            );
+            assert!((c - d.cos()).abs() <= 2.0 * f64::EPSILON, "cos {d}");
+        }
+    }
+
+    /// Ten steps in a row, each starting from the previous one's carried trigonometry (as
+    /// the simulator runs one control period): still the textbook result to rounding.
+    #[test]
+    fn carried_trigonometry_stays_accurate_over_a_control_period() {
+        let p = HeliParams::default();
+        let m = Model::new(&p);
+        let u = Inputs {
+            front: 3.1,
+            back: 2.2,
+            accel_disturbance: [0.5, -0.3, 1.0],
+        };
+        for x0 in [
+            [0.3, -0.2, 1.0, 2.0, -6.0, 1.5],
+            [-0.5, 0.7, 0.0, -0.1, 25.0, 0.0],
+        ] {
+            let (mut a, mut b) = (x0, x0);
+            let mut trig = Trig::of(&a);
+            for _ in 0..10 {
+                (a, trig) = m.rk4_step_trig(&a, &trig, &u, 1e-3);
+                b = reference_rk4(&p, &b, &u, 1e-3);
+                let exact = Trig::of(&a);
+                for (got, want) in [(trig.elevation, exact.elevation), (trig.pitch, exact.pitch)] {
+                    assert!((got.0 - want.0).abs() < 1e-14 && (got.1 - want.1).abs() < 1e-14);
+                }
+            }
+            for i in 0..6 {
+                assert!(
+                    (a[i] - b[i]).abs() <= 1e-12 * (1.0 + b[i].abs()),
+                    "{i}: {} vs {}",
+                    a[i],
+                    b[i]
+                );
+            }
+        }
+    }
+
+    proptest! {
+        /// The fast step (folded coefficients, angle-sum trigonometry, libm fall-back for
+        /// fast stages) equals textbook RK4 on eqs (1a)–(1c) to rounding, slow or fast.
+        #[test]
+        fn fast_rk4_equals_the_textbook_step(
+            eps in -1.2f64..1.2, theta in -1.6f64..1.6, psi in -10.0f64..10.0,
+            rates in proptest::array::uniform3(-80.0f64..80.0),
+            front in -5.0f64..20.0, back in -5.0f64..20.0, dist in proptest::array::uniform3(-2.0f64..2.0),
+            h in prop_oneof![Just(1e-3), Just(2.5e-3), 1e-4f64..1e-2],
+        ) {
+            let p = HeliParams::default();
+            let x = [eps, theta, psi, rates[0], rates[1], rates[2]];
+            let u = Inputs { front, back, accel_disturbance: dist };
+            let a = Model::new(&p).rk4_step(&x, &u, h);
+            let b = reference_rk4(&p, &x, &u, h);
+            for i in 0..6 {
+                prop_assert!((a[i] - b[i]).abs() <= 1e-12 * (1.0 + b[i].abs()), "{}: {} vs {}", i, a[i], b[i]);
+            }
+        }
+    }
 }

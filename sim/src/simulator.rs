@@ -13,7 +13,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::model::{ELEVATION, PITCH, rk4_step};
+use crate::model::{ELEVATION, Model, PITCH, Trig};
 use crate::profile::{RotorConfig, SensorConfig, Stops};
 use crate::scenario::{Disturbance, DisturbanceKind};
 use crate::{HeliParams, Inputs, Profile, SimError, State};
@@ -48,6 +48,8 @@ struct Scheduled {
 #[derive(Debug, Clone)]
 pub struct Simulator {
     params: HeliParams,
+    /// `params` folded for the integrator (built once: the parameters never change).
+    model: Model,
     physics_rate_hz: f64,
     sensors: SensorConfig,
     rotors: RotorConfig,
@@ -79,6 +81,7 @@ impl Simulator {
         let [e, th, ps] = profile.initial;
         let mut sim = Simulator {
             params,
+            model: Model::new(&params),
             physics_rate_hz: profile.physics_rate_hz,
             sensors: profile.sensors.clone(),
             rotors: profile.rotors.clone(),
@@ -146,19 +149,27 @@ impl Simulator {
         let n = self.substeps(dt)?;
         let command = (self.sanitise(front), self.sanitise(back));
         let h = dt / n as f64;
+        let lag = self.lag_weights(h);
         let t0 = self.t;
+        // sin/cos of ε and θ, carried from sub-step to sub-step by the integrator (libm once
+        // per step, and again only after a displacement or a stop moved an angle).
+        let mut trig = Trig::of(&self.state);
         for i in 0..n {
             // Start time of this sub-step, computed from t0 so rounding does not accumulate.
             let tk = t0 + i as f64 * h;
-            self.apply_displacements(tk);
-            let (front, back) = self.advance_rotors(command, h);
+            if self.apply_displacements(tk) {
+                trig = Trig::of(&self.state);
+            }
+            let (front, back) = self.advance_rotors(command, lag);
             let u = Inputs {
                 front,
                 back,
                 accel_disturbance: self.disturbance_accel(tk),
             };
-            self.state = rk4_step(&self.params, &self.state, &u, h);
-            self.enforce_stops();
+            (self.state, trig) = self.model.rk4_step_trig(&self.state, &trig, &u, h);
+            if self.enforce_stops() {
+                trig = Trig::of(&self.state);
+            }
         }
         self.t = t0 + dt;
         Ok(())
@@ -263,21 +274,29 @@ impl Simulator {
             .min(self.rotors.thrust_max)
     }
 
-    /// Move the rotor forces towards the limited command over one sub-step of `h` seconds and
-    /// return their mean over the sub-step (what the RK4 step holds constant).
+    /// The rotor lag's weights over a sub-step of `h` seconds, (e^(−h/τ), (τ/h)(1 − e^(−h/τ)));
+    /// `None` without a lag. Computed once per `step`, not per sub-step (one `exp` saved each).
+    fn lag_weights(&self, h: f64) -> Option<(f64, f64)> {
+        let tau = self.rotors.lag_tau;
+        if !(tau.is_finite() && tau > 0.0) {
+            return None;
+        }
+        let decay = (-h / tau).exp();
+        Some((decay, tau / h * (1.0 - decay)))
+    }
+
+    /// Move the rotor forces towards the limited command over one sub-step and return their
+    /// mean over the sub-step (what the RK4 step holds constant); `lag` from `lag_weights`.
     ///
     /// First-order lag τ Ḟ = F_cmd − F, solved exactly for a held command:
     /// F(h) = F_cmd + (F₀ − F_cmd) e^(−h/τ); its mean over [0, h] is
     /// F_cmd + (F₀ − F_cmd) (τ/h)(1 − e^(−h/τ)), so the impulse per sub-step is exact.
-    fn advance_rotors(&mut self, command: (f64, f64), h: f64) -> (f64, f64) {
+    fn advance_rotors(&mut self, command: (f64, f64), lag: Option<(f64, f64)>) -> (f64, f64) {
         let target = (self.limit(command.0), self.limit(command.1));
-        let tau = self.rotors.lag_tau;
-        if !(tau.is_finite() && tau > 0.0) {
+        let Some((decay, mean_weight)) = lag else {
             self.forces = target;
             return target;
-        }
-        let decay = (-h / tau).exp();
-        let mean_weight = tau / h * (1.0 - decay);
+        };
         let (f0, b0) = self.forces;
         self.forces = (
             target.0 + (f0 - target.0) * decay,
@@ -289,8 +308,8 @@ impl Simulator {
         )
     }
 
-    /// Apply, once, every displacement whose time has come by `tk`.
-    fn apply_displacements(&mut self, tk: f64) {
+    /// Apply, once, every displacement whose time has come by `tk`; whether any was.
+    fn apply_displacements(&mut self, tk: f64) -> bool {
         let mut moved = false;
         for s in &mut self.disturbances {
             if let DisturbanceKind::Displacement { magnitude } = s.d.kind
@@ -305,6 +324,7 @@ impl Simulator {
         if moved {
             self.enforce_stops();
         }
+        moved
     }
 
     /// Sum of the acceleration disturbances active during the sub-step starting at `tk`.
@@ -326,22 +346,32 @@ impl Simulator {
         acc
     }
 
-    /// Inelastic stops: clamp the angle and zero the rate into the stop.
-    fn enforce_stops(&mut self) {
-        if let Some(s) = self.stops {
-            clamp_axis(&mut self.state, ELEVATION, s.elevation_min, s.elevation_max);
-            clamp_axis(&mut self.state, PITCH, s.pitch_min, s.pitch_max);
+    /// Inelastic stops: clamp the angle and zero the rate into the stop; whether an angle
+    /// was clamped.
+    fn enforce_stops(&mut self) -> bool {
+        match self.stops {
+            Some(s) => {
+                let e = clamp_axis(&mut self.state, ELEVATION, s.elevation_min, s.elevation_max);
+                let p = clamp_axis(&mut self.state, PITCH, s.pitch_min, s.pitch_max);
+                e || p
+            }
+            None => false,
         }
     }
 }
 
-fn clamp_axis(x: &mut State, i: usize, lo: f64, hi: f64) {
+/// Clamp axis `i` into [lo, hi], zeroing its rate into the stop; whether it was clamped.
+fn clamp_axis(x: &mut State, i: usize, lo: f64, hi: f64) -> bool {
     if x[i] < lo {
         x[i] = lo;
         x[i + 3] = x[i + 3].max(0.0);
+        true
     } else if x[i] > hi {
         x[i] = hi;
         x[i + 3] = x[i + 3].min(0.0);
+        true
+    } else {
+        false
     }
 }
 
@@ -359,7 +389,8 @@ mod tests {
         let tau = profile.rotors.lag_tau;
         let mut s = Simulator::new(HeliParams::default(), &profile, 0).with_rotor_forces(0.5, 0.0);
         let h = 0.004;
-        let (mean, _) = s.advance_rotors((2.0, 1.0), h);
+        let lag = s.lag_weights(h);
+        let (mean, _) = s.advance_rotors((2.0, 1.0), lag);
         // Midpoint rule on F(t) = 2 + (0.5 − 2) e^(−t/τ) over [0, h].
         let n = 10_000;
         let integral: f64 = (0..n)

@@ -82,26 +82,46 @@ impl InputSets {
 
     /// Lower and upper membership grades of `x` in each of the five sets.
     pub fn grades(&self, x: f64) -> ([f64; SETS], [f64; SETS]) {
-        let c = &self.centres;
         let mut lower = [0.0; SETS];
         let mut upper = [0.0; SETS];
         for i in 0..SETS {
-            let (lo_u, lo_l) = if i == 0 {
-                (f64::NEG_INFINITY, f64::NEG_INFINITY)
-            } else {
-                let d = c[i] - c[i - 1];
-                (c[i - 1], c[i] - (1.0 - self.fou) * d)
-            };
-            let (hi_u, hi_l) = if i == SETS - 1 {
-                (f64::INFINITY, f64::INFINITY)
-            } else {
-                let d = c[i + 1] - c[i];
-                (c[i + 1], c[i] + (1.0 - self.fou) * d)
-            };
-            upper[i] = triangle(x, lo_u, c[i], hi_u);
-            lower[i] = triangle(x, lo_l, c[i], hi_l);
+            (lower[i], upper[i]) = self.grade(i, x);
         }
         (lower, upper)
+    }
+
+    /// Lower and upper grade of `x` in set `i`.
+    fn grade(&self, i: usize, x: f64) -> (f64, f64) {
+        let c = &self.centres;
+        let (lo_u, lo_l) = if i == 0 {
+            (f64::NEG_INFINITY, f64::NEG_INFINITY)
+        } else {
+            let d = c[i] - c[i - 1];
+            (c[i - 1], c[i] - (1.0 - self.fou) * d)
+        };
+        let (hi_u, hi_l) = if i == SETS - 1 {
+            (f64::INFINITY, f64::INFINITY)
+        } else {
+            let d = c[i + 1] - c[i];
+            (c[i + 1], c[i] + (1.0 - self.fou) * d)
+        };
+        (triangle(x, lo_l, c[i], hi_l), triangle(x, lo_u, c[i], hi_u))
+    }
+
+    /// The two sets that can be non-zero at `x`: the index `k` of the first and the
+    /// (lower, upper) grades of sets `k` and `k + 1`. Every foot of set i lies on or inside
+    /// the neighbouring centres, so for c_k ≤ x ≤ c_{k+1} all other sets are zero; left of c_0
+    /// (right of c_4) the pair is (0, 1) ((3, 4)), the inner one then being zero. `None` for
+    /// NaN.
+    fn bracket(&self, x: f64) -> Option<(usize, [(f64, f64); 2])> {
+        if x.is_nan() {
+            return None;
+        }
+        let above = self.centres[1..SETS - 1]
+            .iter()
+            .filter(|&&c| c <= x)
+            .count();
+        Some((above, [self.grade(above, x), self.grade(above + 1, x)]))
     }
 }
 
@@ -172,7 +192,32 @@ impl FuzzySystem {
     ///
     /// Where no lower MF fires (a footprint wide enough to leave gaps), Φ̂_l is taken equal
     /// to Φ̂_r so the regressor stays defined.
+    ///
+    /// Sparse: only the two sets per input that can be non-zero are graded, so only the 2 × 2
+    /// rules that can fire are visited, and the normalisers use Σᵢⱼ aᵢbⱼ = (Σᵢ aᵢ)(Σⱼ bⱼ). Equal
+    /// to the dense evaluation over all 25 rules to rounding (property-tested); NaN inputs
+    /// take the dense path (and give NaN).
     pub fn regressor(&self, e: f64, de: f64, out: &mut [f64]) {
+        let (Some((ke, ge)), Some((kr, gr))) = (self.error.bracket(e), self.rate.bracket(de))
+        else {
+            return self.regressor_dense(e, de, out);
+        };
+        let su = (ge[0].1 + ge[1].1) * (gr[0].1 + gr[1].1);
+        let sl = (ge[0].0 + ge[1].0) * (gr[0].0 + gr[1].0);
+        let iu = 0.5 / su;
+        let il = if sl > 0.0 { 0.5 / sl } else { 0.0 };
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (a, &(el, eu)) in ge.iter().enumerate() {
+            for (b, &(rl, ru)) in gr.iter().enumerate() {
+                let pu = eu * ru * iu;
+                let pl = if sl > 0.0 { el * rl * il } else { pu };
+                out[self.rules.index(ke + a, kr + b)] += pu + pl;
+            }
+        }
+    }
+
+    /// [`FuzzySystem::regressor`] evaluated over all 25 rules (eqs 9–11 as written).
+    pub fn regressor_dense(&self, e: f64, de: f64, out: &mut [f64]) {
         let f = self.firing(e, de);
         let su: f64 = f.upper.iter().sum();
         let sl: f64 = f.lower.iter().sum();
@@ -281,6 +326,23 @@ mod tests {
             for k in 0..SETS * SETS {
                 prop_assert!(f.lower[k] <= f.upper[k] + 1e-15);
                 prop_assert!(f.lower[k] >= 0.0);
+            }
+        }
+
+        #[test]
+        fn sparse_regressor_equals_the_dense_one(
+            e in prop_oneof![-0.05f64..0.05, Just(-1e-2), Just(0.0), Just(5e-3), Just(1e-2), Just(f64::INFINITY)],
+            de in prop_oneof![-5.0f64..5.0, Just(-2.0), Just(-0.5), Just(0.0), Just(2.0), Just(f64::NEG_INFINITY)],
+            fou in prop_oneof![0.0f64..0.99, Just(0.0), Just(0.95)],
+            full in any::<bool>(),
+        ) {
+            let rules = if full { RuleTable::Full } else { RuleTable::Diagonal };
+            let s = system(fou, rules);
+            let (mut sparse, mut dense) = (vec![0.0; rules.outputs()], vec![0.0; rules.outputs()]);
+            s.regressor(e, de, &mut sparse);
+            s.regressor_dense(e, de, &mut dense);
+            for k in 0..rules.outputs() {
+                prop_assert!((sparse[k] - dense[k]).abs() <= 1e-12, "{}: {} vs {}", k, sparse[k], dense[k]);
             }
         }
 
