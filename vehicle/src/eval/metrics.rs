@@ -1,7 +1,63 @@
 //! The paper's performance indices (eq. 31) and the extra figures the evaluation reports,
-//! accumulated sample by sample.
+//! accumulated sample by sample, and the one pitch reference every controller's e_θ is
+//! measured against.
 
+use crate::control::RefPoint;
+use heli_sim::{DisturbanceKind, HeliParams, Scenario};
 use serde::{Deserialize, Serialize};
+
+/// The pitch the reference trajectory needs on the true plant `p`: eqs (1a), (1b) solved for
+/// the virtual inputs of eq. (2) at the reference's angles and accelerations, then eq. (6).
+///
+/// J_ε ε̈* = G cos ε* + L_a v1 + J_ε d_ε and J_ψ ψ̈* = L_a v2 + J_ψ d_ψ give
+/// v1 = (J_ε (ε̈* − d_ε) − G cos ε*) / L_a and v2 = J_ψ (ψ̈* − d_ψ) / L_a; then
+/// θ_ref = atan(v2 / (v1 cos ε*)), which is eq. (6) with the sign S = sgn v1 of eq. (5) (the
+/// pitch that realises v1 and v2 with u1 of either sign), in [−π/2, π/2]. `accel_disturbance`
+/// (d_ε, d_θ, d_ψ, rad/s²) is what acts on the plant now ([`acceleration_disturbance`]): the
+/// pitch needed to hold the reference against it. It is the same for every controller, unlike
+/// each autopilot's own filtered and limited θ*, so ζ_e's pitch part is comparable. It is not
+/// limited to the pitch envelope: a reference that asks for more shows as pitch error for all.
+pub fn reference_pitch(
+    p: &HeliParams,
+    elevation: &RefPoint,
+    travel: &RefPoint,
+    accel_disturbance: [f64; 3],
+) -> f64 {
+    let cos_eps = elevation.pos.cos();
+    let v1 = (p.j_elevation * (elevation.acc - accel_disturbance[0])
+        - p.gravity_torque() * cos_eps)
+        / p.l_a;
+    let v2 = p.j_travel * (travel.acc - accel_disturbance[2]) / p.l_a;
+    let den = v1 * cos_eps;
+    if den.abs() > 0.0 {
+        (v2 / den).atan()
+    } else if v2.abs() > 0.0 {
+        std::f64::consts::FRAC_PI_2.copysign(v2)
+    } else {
+        0.0
+    }
+}
+
+/// The scenario's acceleration disturbances acting at time `t` on ε, θ, ψ, rad/s² (as the
+/// simulator applies them, with its 1 ns tolerance on the start and end times).
+pub fn acceleration_disturbance(scenario: &Scenario, t: f64) -> [f64; 3] {
+    const TIME_EPS: f64 = 1e-9;
+    let mut acc = [0.0; 3];
+    for d in &scenario.disturbances {
+        if let DisturbanceKind::Acceleration {
+            magnitude,
+            duration,
+        } = d.kind
+        {
+            let started = t >= d.t - TIME_EPS;
+            let running = duration.is_none_or(|len| t < d.t + len - TIME_EPS);
+            if started && running {
+                acc[d.axis.index()] += magnitude;
+            }
+        }
+    }
+    acc
+}
 
 /// Settings of the derived figures.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -166,6 +222,71 @@ impl MetricsAccumulator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn at(pos: f64, acc: f64) -> RefPoint {
+        RefPoint { pos, vel: 0.0, acc }
+    }
+
+    #[test]
+    fn reference_pitch_is_zero_at_rest_and_inverts_the_model() {
+        let p = HeliParams::default();
+        assert!(reference_pitch(&p, &at(0.3, 0.0), &at(1.0, 0.0), [0.0; 3]).abs() < 1e-15);
+        // Fly the model forward at a known pitch and thrust, read the accelerations it gives,
+        // and ask for the pitch back (with disturbances on every axis).
+        let d = [0.4, -0.7, 0.9];
+        for (eps, theta, u1) in [(0.3, 0.4, 6.0), (-0.2, -0.9, 5.0), (0.1, 0.0, 4.5)] {
+            let x = [eps, theta, 0.0, 0.0, 0.0, 0.0];
+            let u = heli_sim::Inputs {
+                front: u1 / 2.0,
+                back: u1 / 2.0,
+                accel_disturbance: d,
+            };
+            let dx = heli_sim::model::derivative(&p, &x, &u);
+            let got = reference_pitch(&p, &at(eps, dx[3]), &at(0.0, dx[5]), d);
+            assert!((got - theta).abs() < 1e-12, "{got} vs {theta}");
+        }
+    }
+
+    #[test]
+    fn reference_pitch_with_net_downward_thrust_has_the_sign_of_eq_5() {
+        // G > 0 (heavier body side): hovering needs v1 < 0. Pushing travel forward (ψ̈* > 0)
+        // then needs v2 > 0 with u1 < 0, i.e. a negative pitch: eq. 6 with S = sgn v1.
+        let p = HeliParams {
+            m_h: 2.5,
+            ..HeliParams::default()
+        };
+        assert!(p.gravity_torque() > 0.0);
+        let th = reference_pitch(&p, &at(0.0, 0.0), &at(0.0, 1.0), [0.0; 3]);
+        assert!(th < 0.0 && th > -std::f64::consts::FRAC_PI_2, "{th}");
+        assert!(reference_pitch(&p, &at(0.0, 0.0), &at(0.0, 0.0), [0.0; 3]).abs() < 1e-15);
+    }
+
+    #[test]
+    fn acceleration_disturbances_are_summed_while_active() {
+        let mut s = Scenario::builtin("disturbance").unwrap();
+        s.disturbances = vec![
+            heli_sim::Disturbance {
+                t: 2.0,
+                axis: heli_sim::Axis::Travel,
+                kind: DisturbanceKind::Acceleration {
+                    magnitude: 1.0,
+                    duration: Some(1.0),
+                },
+            },
+            heli_sim::Disturbance {
+                t: 2.5,
+                axis: heli_sim::Axis::Travel,
+                kind: DisturbanceKind::Acceleration {
+                    magnitude: 0.5,
+                    duration: None,
+                },
+            },
+        ];
+        assert_eq!(acceleration_disturbance(&s, 1.99), [0.0; 3]);
+        assert_eq!(acceleration_disturbance(&s, 2.0), [0.0, 0.0, 1.0]);
+        assert_eq!(acceleration_disturbance(&s, 2.7), [0.0, 0.0, 1.5]);
+        assert_eq!(acceleration_disturbance(&s, 3.5), [0.0, 0.0, 0.5]);
+    }
 
     #[test]
     fn integrals_follow_eq_31() {

@@ -2,7 +2,10 @@
 //! profile, producing the paper's metrics and, on request, the time series of its figures.
 //! Deterministic: the same spec and seed give bit-identical results.
 
-use super::metrics::{Metrics, MetricsAccumulator, MetricsConfig, TickSignals};
+use super::metrics::{
+    Metrics, MetricsAccumulator, MetricsConfig, TickSignals, acceleration_disturbance,
+    reference_pitch,
+};
 use crate::control::reference::SetpointStep;
 use crate::control::registry::Gains;
 use crate::pilot::Pilot;
@@ -59,7 +62,7 @@ pub struct Sample {
     pub t: f64,
     /// True ε, θ, ψ, rad.
     pub angles: [f64; 3],
-    /// References ε*, θ*, ψ*, rad.
+    /// References ε*, θ_ref (the common pitch reference, `metrics::reference_pitch`), ψ*, rad.
     pub references: [f64; 3],
     /// Tracking errors of ε, θ, ψ (true angle − reference), rad.
     pub errors: [f64; 3],
@@ -116,15 +119,20 @@ pub fn run(spec: &RunSpec<'_>) -> anyhow::Result<RunResult> {
     let mut acc = MetricsAccumulator::new(MetricsConfig::default(), spec.scenario.duration);
     let mut samples = Vec::with_capacity(if spec.record { ticks } else { 0 });
     let mut m = first;
+    let params = *plant.simulator().params();
     for _ in 0..ticks {
         let out = pilot.tick(&m, dt);
         let truth = *plant.simulator().state();
         let reference = pilot.reference();
-        let refs = [
-            reference.elevation.pos,
-            out.pitch_ref.pos,
-            reference.travel.pos,
-        ];
+        // e_θ against the one pitch the reference needs on this plant, not this
+        // controller's own θ* (docs/control.md §7).
+        let pitch_ref = reference_pitch(
+            &params,
+            &reference.elevation,
+            &reference.travel,
+            acceleration_disturbance(spec.scenario, m.t),
+        );
+        let refs = [reference.elevation.pos, pitch_ref, reference.travel.pos];
         let errors = [truth[0] - refs[0], truth[1] - refs[1], truth[2] - refs[2]];
         let rotors = plant.simulator().rotor_forces();
         let signals = TickSignals {
