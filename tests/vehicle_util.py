@@ -66,8 +66,14 @@ def accepted(ack):
     return ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED
 
 
-def arm(conn):
-    ack = command(conn, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+def arm(conn, attempts=20):
+    """ARM, retrying while TEMPORARILY_REJECTED (the vehicle wants 0.5 s of rest first)."""
+    ack = None
+    for _ in range(attempts):
+        ack = command(conn, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        if ack is None or ack.result != mav.MAV_RESULT_TEMPORARILY_REJECTED:
+            break
+        time.sleep(0.1)
     assert accepted(ack), f"arm: {ack}"
 
 

@@ -17,7 +17,7 @@
 use super::flight::{FORCE_DISARM, Refusal};
 use super::mission::Sender;
 use super::streams::IntervalRequest;
-use super::{Effect, Snapshot, VehicleLink, telemetry};
+use super::{Effect, Persistence, Snapshot, VehicleLink, telemetry};
 use heli_protocol::dialect::{
     COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, MESSAGE_INTERVAL_DATA, MavCmd,
     MavModeFlag, MavResult, MavSeverity,
@@ -136,6 +136,7 @@ fn changes_state(c: MavCmd) -> bool {
         MAV_CMD_COMPONENT_ARM_DISARM
             | MAV_CMD_DO_SET_MODE
             | MAV_CMD_DO_SET_STANDARD_MODE
+            | MAV_CMD_NAV_LAND
             | MAV_CMD_MISSION_START
             | MAV_CMD_DO_SET_MISSION_CURRENT
             | MAV_CMD_PREFLIGHT_STORAGE
@@ -231,12 +232,23 @@ impl VehicleLink {
                         "DO_SET_MODE: needs CUSTOM_MODE_ENABLED in param1".into(),
                     ));
                 }
+                // Our modes have no sub-modes: PX4's (main 4, sub 4) from MAVSDK's hold() is
+                // not our mode 4 (LAND), it is a mode we do not have.
+                if p[2] != 0.0 {
+                    return Err(denied(format!(
+                        "DO_SET_MODE: mode {} sub-mode {} does not exist",
+                        p[1], p[2]
+                    )));
+                }
                 let mode = as_u16(p[1]).and_then(|m| FlightMode::from_custom_mode(u32::from(m)));
                 match mode {
                     Some(m) => self.request_mode(m, snap),
                     None => Err(denied(format!("DO_SET_MODE: unknown mode {}", p[1]))),
                 }
             }
+            // As ground stations send a "Land" button; the position parameters mean nothing
+            // to a helicopter on a stand.
+            MAV_CMD_NAV_LAND => self.request_mode(FlightMode::Land, snap),
             MAV_CMD_DO_SET_STANDARD_MODE => match p[0] {
                 v if v == STANDARD_MISSION => self.request_mode(FlightMode::Mission, snap),
                 v if v == STANDARD_LAND => self.request_mode(FlightMode::Land, snap),
@@ -257,6 +269,12 @@ impl VehicleLink {
                 let req = IntervalRequest::from_param(p[1]);
                 let rates = self.params.settings().rates;
                 match (msg, req) {
+                    // HEARTBEAT is how every ground station knows we are alive.
+                    (Some(super::streams::id::HEARTBEAT), Some(r))
+                        if r != IntervalRequest::Default =>
+                    {
+                        Err(denied("HEARTBEAT stays at 1 Hz".into()))
+                    }
                     (Some(m), Some(r)) if self.streams.set(m, r, &rates, self.now) => Ok(()),
                     (Some(m), Some(_)) => Err(denied(format!("message {m} cannot be streamed"))),
                     _ => Err(denied(format!(
@@ -277,6 +295,15 @@ impl VehicleLink {
             MAV_CMD_REQUEST_MESSAGE => {
                 let msg = as_u16(p[0])
                     .ok_or_else(|| denied(format!("REQUEST_MESSAGE: bad id {}", p[0])))?;
+                if u32::from(msg) == telemetry::AVAILABLE_MODES
+                    && as_u16(p[1]).is_none_or(|i| usize::from(i) > FlightMode::all().len())
+                {
+                    return Err(denied(format!(
+                        "AVAILABLE_MODES: index {} is not 0 (all) or 1..{}",
+                        p[1],
+                        FlightMode::all().len()
+                    )));
+                }
                 let msgs = self.on_request(u32::from(msg), p[1], snap);
                 if msgs.is_empty() {
                     return Err(denied(format!("REQUEST_MESSAGE: {msg} not available")));
@@ -320,17 +347,26 @@ impl VehicleLink {
     fn preflight_storage(&mut self, action: f32) -> Result<(), Refusal> {
         let denied = |t: &str| (MavResult::MAV_RESULT_DENIED, t.to_string());
         match action {
-            1.0 => {
-                self.effects.push(Effect::SaveParams);
-                Ok(())
-            }
+            1.0 => match &self.persistence {
+                Persistence::File => {
+                    self.effects.push(Effect::SaveParams);
+                    Ok(())
+                }
+                Persistence::None => Err(denied("PREFLIGHT_STORAGE: no --params file")),
+                Persistence::Unusable(why) => Err((
+                    MavResult::MAV_RESULT_FAILED,
+                    format!("PREFLIGHT_STORAGE: {why}"),
+                )),
+            },
             2.0 => {
                 if self.armed() {
                     return Err(denied("PREFLIGHT_STORAGE reset refused: armed"));
                 }
                 self.params.reset();
                 self.params_all_changed();
-                self.effects.push(Effect::SaveParams);
+                if self.persistence == Persistence::File {
+                    self.effects.push(Effect::SaveParams);
+                }
                 self.tell(
                     MavSeverity::MAV_SEVERITY_NOTICE,
                     "parameters reset to defaults",

@@ -2,7 +2,13 @@
 //! [`VehicleLink::tick`] once per control period.
 //!
 //! Addressing: a message with a target system other than ours (and not 0 = broadcast), or a
-//! target component other than ours (and not 0), is ignored, as are our own echoes.
+//! target component other than ours (and not 0), is ignored, as are our own echoes and
+//! frames from system id 0 (the broadcast address is nobody's identity: answering it would
+//! address the reply to everyone).
+//!
+//! Under signing only an authenticated HEARTBEAT counts as "the ground station is alive":
+//! HEARTBEAT is accepted unsigned (it cannot command anything), but a stranger's unsigned
+//! heartbeats must not keep the GCS-loss failsafe from firing (issue 10, item 2).
 
 // Legacy messages and commands (SET_MODE, MISSION_ITEM, ...) are still sent by ground
 // stations in use; answering them is the point, so their deprecation is not a warning here.
@@ -36,9 +42,12 @@ impl VehicleLink {
         };
         if inbound.header.system_id == u32::from(self.id.system_id)
             && from.component == self.id.component_id
+            || inbound.header.system_id == 0
         {
             return Vec::new();
         }
+        self.reply_to = Some(inbound.peer);
+        let authenticated = inbound.signed || !self.signing;
         match &inbound.message {
             InboundMessage::UnknownCommand {
                 command,
@@ -57,10 +66,11 @@ impl VehicleLink {
             }
             InboundMessage::Known(msg) => {
                 if self.addressed(msg.target_system_id(), msg.target_component_id()) {
-                    self.message(from, msg, snap);
+                    self.message(from, msg, authenticated, snap);
                 }
             }
         }
+        self.reply_to = None;
         self.take_out()
     }
 
@@ -119,10 +129,12 @@ impl VehicleLink {
         }
     }
 
-    fn message(&mut self, from: Sender, msg: &MavMessage, snap: &Snapshot) {
+    fn message(&mut self, from: Sender, msg: &MavMessage, authenticated: bool, snap: &Snapshot) {
         let locked = self.flight.mode == FlightMode::Mission;
         match msg {
-            MavMessage::HEARTBEAT(h) if h.mavtype == MavType::MAV_TYPE_GCS => self.gcs_heartbeat(),
+            MavMessage::HEARTBEAT(h) if h.mavtype == MavType::MAV_TYPE_GCS && authenticated => {
+                self.gcs_heartbeat()
+            }
             MavMessage::COMMAND_LONG(c) => self.command(from, Command::from_long(c), snap),
             MavMessage::COMMAND_INT(c) => self.command(from, Command::from_int(c), snap),
             MavMessage::SET_MODE(m) => {
@@ -227,6 +239,7 @@ impl VehicleLink {
             return;
         }
         let key = SigningKey::from_bytes(key);
+        self.signing = !key.is_zero();
         if key.is_zero() {
             self.effects.push(Effect::SetSigning(None));
             self.tell(MavSeverity::MAV_SEVERITY_NOTICE, "signing disabled");

@@ -3,8 +3,13 @@
 //!
 //! Rules (docs/protocol.md repeats them for users):
 //! - STANDBY is the only disarmed mode and every other mode is armed. ARM is accepted only
-//!   in STANDBY and only with the helicopter at rest (every |rate| < [`AT_REST_RATE`]); it
-//!   enters HOLD at the measured attitude.
+//!   in STANDBY and only with the helicopter at rest: every |rate| < [`AT_REST_RATE`] now, and
+//!   for the last [`REST_DWELL`] s of ticks every rate below it and every angle within
+//!   [`REST_SPAN`] of where the rest began, and on a plant with a rest position (the
+//!   elevation stop) the elevation on it. It enters HOLD at the measured attitude.
+//!   The dwell is measured from the angles, not only the rates, because a plant without
+//!   rate sensors reports estimated rates that the disarmed pilot resets every tick: a
+//!   falling rig showed rates of zero (issue 10, item 1).
 //! - DISARM is accepted in STANDBY and LAND; in HOLD/TRACK/MISSION only with the force
 //!   value 21196 (use LAND to come down).
 //! - HOLD holds the attitude measured when it is entered; TRACK follows SET_ATTITUDE_TARGET;
@@ -27,6 +32,13 @@ use heli_protocol::{FlightMode, MavMessage};
 
 /// Largest |rate| (rad/s) on any axis at which arming is allowed.
 pub const AT_REST_RATE: f64 = 0.2;
+/// Seconds (vehicle clock) the helicopter must have been at rest before ARM is accepted.
+pub const REST_DWELL: f64 = 0.5;
+/// Largest movement (rad) of any angle during the rest dwell: over 0.5 s this is a mean rate
+/// of 0.06 rad/s, and well above one encoder count (1.5 mrad) plus the rig's noise.
+pub const REST_SPAN: f64 = 0.03;
+/// How close (rad) to its rest position (the elevation stop) the elevation must be to arm.
+pub const REST_STOP_TOL: f64 = 0.035;
 /// Elevation rate (rad/s) below which a landing helicopter counts as still.
 pub const LANDED_RATE: f64 = 0.1;
 /// Seconds the helicopter must be landed and still before LAND disarms.
@@ -55,6 +67,11 @@ pub struct Flight {
     pub failsafe: bool,
     /// LAND: since when the helicopter has been landed and still.
     pub settled_since: Option<f64>,
+    /// Since when (vehicle time) and from which angles the helicopter has been at rest, as
+    /// seen by the control ticks; `None` while moving or after a disarm not yet re-checked.
+    pub rest: Option<(f64, [f64; 3])>,
+    /// The plant's rest position (its elevation stop, rad), if it has one.
+    pub rest_elevation: Option<f64>,
 }
 
 impl Flight {
@@ -69,6 +86,8 @@ impl Flight {
             since: now,
             failsafe: false,
             settled_since: None,
+            rest: None,
+            rest_elevation: None,
         }
     }
 }
@@ -92,11 +111,23 @@ impl VehicleLink {
             .iter()
             .map(|r| if r.is_nan() { f64::INFINITY } else { r.abs() })
             .fold(0.0, f64::max);
+        let rejected = |t: String| (MavResult::MAV_RESULT_TEMPORARILY_REJECTED, t);
         if moving >= AT_REST_RATE {
-            return Err((
-                MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
-                format!("ARM refused: moving ({moving:.2} rad/s)"),
-            ));
+            return Err(rejected(format!("ARM refused: moving ({moving:.2} rad/s)")));
+        }
+        let rested = self.flight.rest.map_or(0.0, |(since, _)| self.now - since);
+        if rested < REST_DWELL - 1e-9 {
+            return Err(rejected(format!(
+                "ARM refused: not at rest for {REST_DWELL} s yet"
+            )));
+        }
+        if let Some(stop) = self.flight.rest_elevation
+            && (snap.angles[0].is_nan() || snap.angles[0] > stop + REST_STOP_TOL)
+        {
+            return Err(rejected(format!(
+                "ARM refused: not on its stop ({:.1} deg)",
+                snap.angles[0].to_degrees()
+            )));
         }
         self.effects.push(Effect::Arm);
         self.tell(MavSeverity::MAV_SEVERITY_NOTICE, "armed");
@@ -121,6 +152,8 @@ impl VehicleLink {
     }
 
     fn disarm_now(&mut self, why: &str) {
+        // Rotors off in flight: whatever the plant does next must be seen at rest again.
+        self.flight.rest = None;
         self.effects.push(Effect::Disarm);
         self.tell(MavSeverity::MAV_SEVERITY_NOTICE, why);
         self.switch(FlightMode::Standby);
@@ -225,6 +258,7 @@ impl VehicleLink {
 
     /// Once per control tick: LAND progress, the failsafe, the mission.
     pub(super) fn flight_tick(&mut self, snap: &Snapshot) {
+        self.rest_tick(snap);
         match self.flight.mode {
             FlightMode::Land => self.land_tick(snap),
             FlightMode::Track => self.failsafe_tick(snap),
@@ -234,6 +268,24 @@ impl VehicleLink {
             }
             FlightMode::Standby | FlightMode::Hold => {}
         }
+    }
+
+    /// Follow whether the helicopter is at rest: rates below [`AT_REST_RATE`] and the angles
+    /// within [`REST_SPAN`] of where the rest began. Anything else (NaN included) restarts it.
+    fn rest_tick(&mut self, snap: &Snapshot) {
+        let quiet = snap.rates.iter().all(|r| r.abs() < AT_REST_RATE)
+            && snap.angles.iter().all(|a| a.is_finite());
+        let stayed = |anchor: &[f64; 3]| {
+            anchor
+                .iter()
+                .zip(&snap.angles)
+                .all(|(a, b)| (a - b).abs() <= REST_SPAN)
+        };
+        self.flight.rest = match self.flight.rest {
+            Some((since, anchor)) if quiet && stayed(&anchor) => Some((since, anchor)),
+            _ if quiet => Some((self.now, snap.angles)),
+            _ => None,
+        };
     }
 
     fn land_tick(&mut self, snap: &Snapshot) {

@@ -93,6 +93,19 @@ pub enum Effect {
     SaveParams,
 }
 
+/// Where accepted parameter values go, as the state machine must tell ground stations.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Persistence {
+    /// No `--params` file: values live for this run only (the operator's choice).
+    #[default]
+    None,
+    /// Saved to the `--params` file.
+    File,
+    /// A `--params` file was given but cannot be used (corrupt, unreadable, a directory):
+    /// nothing is saved this run, and every ground station is told so.
+    Unusable(String),
+}
+
 /// The vehicle's protocol state.
 #[derive(Debug)]
 pub struct VehicleLink {
@@ -107,6 +120,13 @@ pub struct VehicleLink {
     out: Vec<(Destination, Outbound)>,
     effects: Vec<Effect>,
     now: f64,
+    /// Whether the link requires signatures (then only signed frames count as a GCS alive).
+    signing: bool,
+    persistence: Persistence,
+    /// PARAM_VALUEs of accepted sets held back until the file holding them is in place.
+    unsaved: Vec<MavMessage>,
+    /// The peer whose message is being handled: refusals are told to it, not to everyone.
+    reply_to: Option<PeerId>,
 }
 
 impl VehicleLink {
@@ -125,7 +145,40 @@ impl VehicleLink {
             out: Vec::new(),
             effects: Vec::new(),
             now,
+            signing: false,
+            persistence: Persistence::None,
+            unsaved: Vec::new(),
+            reply_to: None,
         }
+    }
+
+    /// The plant's rest position (elevation stop, rad) that arming requires, if it has one.
+    pub fn set_rest_elevation(&mut self, elevation: Option<f64>) {
+        self.flight.rest_elevation = elevation;
+    }
+
+    /// Whether the link requires signatures (from `--signing-key`; SETUP_SIGNING keeps it
+    /// up to date itself).
+    pub fn set_signing_required(&mut self, on: bool) {
+        self.signing = on;
+    }
+
+    /// Where parameter values are saved (see [`Persistence`]).
+    pub fn set_persistence(&mut self, p: Persistence) {
+        self.persistence = p;
+    }
+
+    /// The driver has tried to write the parameter file after [`Effect::SaveParams`]
+    /// (`Err(why)` when it failed). Returns the PARAM_VALUEs held back for the save: a ground
+    /// station sees a value acknowledged only once it is on disk. A failed write releases
+    /// them too (the values are in force); the driver's health monitor reports the failure.
+    pub fn params_saved(&mut self, result: Result<(), String>) -> Vec<(Destination, Outbound)> {
+        let held = std::mem::take(&mut self.unsaved);
+        self.send_all(held);
+        if let Err(why) = result {
+            tracing::debug!("parameter save failed: {why}");
+        }
+        self.take_out()
     }
 
     /// The parameters in force.
@@ -176,12 +229,18 @@ impl VehicleLink {
             .push((Destination::Peer(peer), Outbound::Message(msg)));
     }
 
-    /// A rate-limited STATUSTEXT to everyone.
+    /// A rate-limited warning: to the peer whose message is being handled (a refusal is
+    /// that ground station's business, and a hostile peer's flood of bad input must not reach
+    /// the others), to everyone when it comes from the vehicle itself.
     fn warn(&mut self, text: &str) {
+        let to = self.reply_to;
         let msgs = self
             .texts
-            .limited(MavSeverity::MAV_SEVERITY_WARNING, text, self.now);
-        self.send_all(msgs);
+            .limited(to, MavSeverity::MAV_SEVERITY_WARNING, text, self.now);
+        match to {
+            Some(peer) => msgs.into_iter().for_each(|m| self.send_to(peer, m)),
+            None => self.send_all(msgs),
+        }
     }
 
     /// A one-off STATUSTEXT to everyone.

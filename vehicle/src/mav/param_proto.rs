@@ -5,11 +5,18 @@
 //! unchanged value and a STATUSTEXT when refused. Every value is MAV_PARAM_TYPE_REAL32 (the
 //! type field of a PARAM_SET is not trusted: the float is the value, as with C-cast
 //! encoding). Unknown names get a STATUSTEXT and no PARAM_VALUE (there is nothing to echo).
+//!
+//! Persistence: with a usable `--params` file, the PARAM_VALUE of an accepted change is held
+//! back until the driver has written the file ([`VehicleLink::params_saved`]), so a ground
+//! station never sees a value acknowledged that a crash would lose. With an unusable file,
+//! every accepted change and every PARAM_REQUEST_LIST is followed by a STATUSTEXT saying
+//! that nothing is saved and why.
 
 use super::mission::Sender;
-use super::{Effect, VehicleLink};
+use super::{Effect, Persistence, VehicleLink};
 use crate::params::{Change, ParamError};
 use heli_protocol::MavMessage;
+use heli_protocol::dialect::MavSeverity;
 use heli_protocol::dialect::{
     MavParamType, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA, PARAM_VALUE_DATA,
 };
@@ -34,6 +41,22 @@ impl VehicleLink {
         for i in 0..self.params.len() {
             if let Some(m) = self.param_value(i) {
                 self.send_to(from.peer, m);
+            }
+        }
+        self.warn_unsaved();
+    }
+
+    /// Tell the ground station at hand (or everyone) that values are not being saved.
+    fn warn_unsaved(&mut self) {
+        if let Persistence::Unusable(why) = &self.persistence {
+            let text = format!("params NOT saved this run: {why}");
+            let to = self.reply_to;
+            let msgs = self
+                .texts
+                .limited(to, MavSeverity::MAV_SEVERITY_ERROR, &text, self.now);
+            match to {
+                Some(peer) => msgs.into_iter().for_each(|m| self.send_to(peer, m)),
+                None => self.send_all(msgs),
             }
         }
     }
@@ -61,6 +84,12 @@ impl VehicleLink {
 
     /// PARAM_SET.
     pub(super) fn param_set(&mut self, m: &PARAM_SET_DATA) {
+        self.param_set_checked(m, None);
+    }
+
+    /// PARAM_SET whose `param_type` byte was not a MAV_PARAM_TYPE (`bad_type`): refused with
+    /// the unchanged value, like any other refused set.
+    pub(super) fn param_set_checked(&mut self, m: &PARAM_SET_DATA, bad_type: Option<u8>) {
         let name = match decode_param_id(&m.param_id) {
             Ok(n) => n,
             Err(e) => {
@@ -72,18 +101,34 @@ impl VehicleLink {
             self.warn(&ParamError::Unknown(name).to_string());
             return;
         };
-        match self.params.set(index, f64::from(m.param_value)) {
-            Ok(change) => {
-                self.param_changed(change);
-                if change != Change::None {
-                    self.effects.push(Effect::SaveParams);
+        let mut saving = false;
+        if let Some(t) = bad_type {
+            self.warn(&format!("PARAM_SET {name} refused: param_type {t} unknown"));
+        } else {
+            match self.params.set(index, f64::from(m.param_value)) {
+                Ok(change) => {
+                    self.param_changed(change);
+                    if change != Change::None {
+                        match self.persistence {
+                            Persistence::File => {
+                                saving = true;
+                                self.effects.push(Effect::SaveParams);
+                            }
+                            Persistence::Unusable(_) => self.warn_unsaved(),
+                            Persistence::None => {}
+                        }
+                    }
                 }
+                Err(e) => self.warn(&e.to_string()),
             }
-            Err(e) => self.warn(&e.to_string()),
         }
         // Answer in every case, to everyone: other ground stations keep their copy in sync.
         if let Some(v) = self.param_value(index) {
-            self.send_all(vec![v]);
+            if saving {
+                self.unsaved.push(v);
+            } else {
+                self.send_all(vec![v]);
+            }
         }
     }
 

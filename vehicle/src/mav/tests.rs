@@ -17,7 +17,7 @@ use std::f64::consts::PI;
 const DT: f64 = 0.01;
 const GCS_PEER: PeerId = 1;
 
-struct H {
+pub(super) struct H {
     v: VehicleLink,
     now: f64,
     snap: Snapshot,
@@ -39,8 +39,10 @@ impl H {
     }
 
     fn with(params: ParamStore) -> Self {
+        let mut v = VehicleLink::new(id(), params, 0.0);
+        v.set_persistence(Persistence::File);
         Self {
-            v: VehicleLink::new(id(), params, 0.0),
+            v,
             now: 0.0,
             snap: Snapshot::default(),
             effects: Vec::new(),
@@ -63,6 +65,16 @@ impl H {
     }
 
     fn from(&mut self, peer: PeerId, sys: u8, msg: MavMessage) -> Vec<(Destination, Outbound)> {
+        self.peer_says(peer, sys, msg, false)
+    }
+
+    fn peer_says(
+        &mut self,
+        peer: PeerId,
+        sys: u8,
+        msg: MavMessage,
+        signed: bool,
+    ) -> Vec<(Destination, Outbound)> {
         self.seq = self.seq.wrapping_add(1);
         let inbound = Inbound {
             peer,
@@ -72,11 +84,23 @@ impl H {
                 sequence: self.seq,
             },
             message: InboundMessage::Known(msg),
-            signed: false,
+            signed,
         };
-        let out = self.v.handle(&inbound, self.now, &self.snap);
-        self.absorb();
+        let mut out = self.v.handle(&inbound, self.now, &self.snap);
+        out.extend(self.absorb_and_save());
         out
+    }
+
+    /// Take the effects; a save is done at once (the driver does it at the next tick) and
+    /// what the state machine releases after it is returned.
+    fn absorb_and_save(&mut self) -> Vec<(Destination, Outbound)> {
+        let before = self.effects.len();
+        self.absorb();
+        if self.effects[before..].contains(&Effect::SaveParams) {
+            self.v.params_saved(Ok(()))
+        } else {
+            Vec::new()
+        }
     }
 
     fn send(&mut self, msg: MavMessage) -> Vec<(Destination, Outbound)> {
@@ -138,7 +162,24 @@ impl H {
         acks[0].result
     }
 
+    /// Tick until the vehicle has seen the plant at rest long enough to arm.
+    fn settle(&mut self) {
+        for _ in 0..200 {
+            if self
+                .v
+                .flight
+                .rest
+                .is_some_and(|(since, _)| self.now - since > flight::REST_DWELL + DT)
+            {
+                return;
+            }
+            self.tick();
+        }
+        panic!("never at rest: {:?}", self.snap);
+    }
+
     fn arm(&mut self) {
+        self.settle();
         assert_eq!(
             self.cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, p1(1.0), 0),
             MavResult::MAV_RESULT_ACCEPTED
@@ -405,6 +446,7 @@ fn unknown_and_misaddressed_commands() {
     assert!(out.is_empty());
     assert_eq!(h.v.mode(), FlightMode::Standby);
     // Broadcast is accepted.
+    h.settle();
     let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
         command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
         param1: 1.0,
@@ -1147,3 +1189,6 @@ fn preflight_storage() {
         MavResult::MAV_RESULT_DENIED
     );
 }
+
+#[path = "hostile_tests.rs"]
+mod hostile;

@@ -20,7 +20,7 @@ use super::setup::{load_params, signing_key};
 use crate::control::Output;
 use crate::health::{Counters, Health, HealthMonitor};
 use crate::link::{DEFAULT_PEER_TIMEOUT, Destination, Inbound, Link, LinkConfig};
-use crate::mav::{Effect, Identity, Snapshot, VehicleLink};
+use crate::mav::{Effect, Identity, Persistence, Snapshot, VehicleLink};
 use crate::params::file;
 use crate::pilot::Pilot;
 use crate::plant::{Plant, PlantMeasurement, SimPlant};
@@ -46,6 +46,9 @@ struct Flight {
     vehicle: VehicleLink,
     link: Link,
     persist: Option<PathBuf>,
+    /// Accepted parameter changes not yet written: saved once at the next tick, however
+    /// many arrived (a PARAM_SET flood costs one write per tick, not one per message).
+    save_due: bool,
     armed: bool,
     last: Output,
     indices: Indices,
@@ -95,6 +98,11 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
         (1.0 / cfg.dt).round(),
         cfg.speed
     );
+    let persistence = match (&cfg.params, &start.persist) {
+        (None, _) => Persistence::None,
+        (Some(_), Some(_)) => Persistence::File,
+        (Some(_), None) => Persistence::Unusable(start.notes.first().cloned().unwrap_or_default()),
+    };
     let id = Identity {
         system_id: cfg.system_id,
         component_id: ids::VEHICLE_COMPONENT_ID,
@@ -106,6 +114,8 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
             hold_when_disarmed: profile.stops.is_none(),
             store: start.store,
             persist: start.persist,
+            persistence,
+            rest_elevation: profile.stops.map(|s| s.elevation_min),
             notes: start.notes,
             params_problem,
             id,
@@ -128,6 +138,10 @@ pub struct FlyParts {
     pub store: crate::params::ParamStore,
     /// Where to save them.
     pub persist: Option<PathBuf>,
+    /// What ground stations are told about saving.
+    pub persistence: Persistence,
+    /// The plant's rest elevation (its stop), which arming requires; `None` without stops.
+    pub rest_elevation: Option<f64>,
     /// Start-up problems to announce.
     pub notes: Vec<String>,
     /// Why the parameter file given cannot be used, if it cannot (repeated to the ground
@@ -163,6 +177,9 @@ pub async fn fly(
         &first,
     )?;
     let mut vehicle = VehicleLink::new(parts.id, parts.store, 0.0);
+    vehicle.set_persistence(parts.persistence);
+    vehicle.set_rest_elevation(parts.rest_elevation);
+    vehicle.set_signing_required(parts.link.signing());
     for n in &parts.notes {
         vehicle.announce(MavSeverity::MAV_SEVERITY_WARNING, n);
     }
@@ -173,6 +190,7 @@ pub async fn fly(
         vehicle,
         link: parts.link,
         persist: parts.persist,
+        save_due: false,
         armed: false,
         last: Output::default(),
         indices: Indices::default(),
@@ -211,7 +229,8 @@ pub async fn fly(
             }
         }
     }
-    f.save_params();
+    let out = f.save_params();
+    f.send(out).await;
     f.link.flush().await;
     Ok(Summary {
         time: ticks as f64 * dt,
@@ -258,6 +277,10 @@ impl Flight {
     }
 
     async fn control_tick(&mut self, now: f64, dt: f64) {
+        if std::mem::take(&mut self.save_due) {
+            let out = self.save_params();
+            self.send(out).await;
+        }
         self.measured = self.plant.measure();
         let snap = self.snapshot();
         let out = self.vehicle.tick(now, &snap);
@@ -318,24 +341,30 @@ impl Flight {
                     }
                 }
                 Effect::SetSigning(key) => self.link.set_signing(key),
-                Effect::SaveParams => self.save_params(),
+                Effect::SaveParams => self.save_due = true,
             }
         }
     }
 
-    fn save_params(&mut self) {
-        let Some(path) = &self.persist else { return };
-        // The health monitor tells the ground stations (at once, then reminding), so a
-        // flood of PARAM_SETs on a full disk cannot flood them with STATUSTEXT.
-        match file::save(path, &self.vehicle.params().to_map()) {
-            Ok(()) => self.params_problem = None,
-            Err(e) => {
-                if self.params_problem.is_none() {
-                    tracing::error!("{e}");
+    /// Write the parameter file; returns what the state machine sends once it is written
+    /// (the PARAM_VALUEs it held back for the save).
+    fn save_params(&mut self) -> Vec<(Destination, Outbound)> {
+        let mut result = Ok(());
+        if let Some(path) = &self.persist {
+            // The health monitor tells the ground stations (at once, then reminding), so a
+            // flood of PARAM_SETs on a full disk cannot flood them with STATUSTEXT.
+            match file::save(path, &self.vehicle.params().to_map()) {
+                Ok(()) => self.params_problem = None,
+                Err(e) => {
+                    if self.params_problem.is_none() {
+                        tracing::error!("{e}");
+                    }
+                    self.params_problem = Some(format!("cannot save: {e}"));
+                    result = Err(e.to_string());
                 }
-                self.params_problem = Some(format!("cannot save: {e}"));
             }
         }
+        self.vehicle.params_saved(result)
     }
 }
 
@@ -363,6 +392,8 @@ mod tests {
             hold_when_disarmed: true,
             store: crate::params::ParamStore::new(profile_gains(&profile)),
             persist: Some(params.clone()),
+            persistence: Persistence::File,
+            rest_elevation: None,
             notes: vec!["a note".into()],
             params_problem: None,
             id: Identity {
