@@ -78,6 +78,17 @@ pub enum Outbound {
         /// The component id of the command's sender.
         target_component: u8,
     },
+    /// A typed message with the payload byte at `offset` replaced by `value`: answers that
+    /// must echo an enum value the dialect does not define (a MISSION_ACK carrying the
+    /// request's undefined `mission_type`, see [`crate::enum_repair`]).
+    Patched {
+        /// The message, with a valid stand-in at `offset`.
+        message: MavMessage,
+        /// Payload offset of the byte.
+        offset: u8,
+        /// The byte to put there.
+        value: u8,
+    },
 }
 
 impl Outbound {
@@ -87,6 +98,7 @@ impl Outbound {
         match self {
             Outbound::Message(m) => m.message_id(),
             Outbound::RawCommandAck { .. } => COMMAND_ACK_ID,
+            Outbound::Patched { message, .. } => message.message_id(),
         }
     }
 }

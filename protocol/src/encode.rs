@@ -143,6 +143,18 @@ impl Encoder {
                 let len = mavlink::utils::remove_trailing_zeroes(&p);
                 (COMMAND_ACK_ID, len, COMMAND_ACK_EXTRA_CRC)
             }
+            Outbound::Patched {
+                message,
+                offset,
+                value,
+            } => {
+                let id = message.message_id();
+                let n = message.ser(MavlinkVersion::V2, &mut buf);
+                let p = crate::enum_repair::with_raw_byte(&buf[..n], usize::from(*offset), *value);
+                let len = p.len().min(buf.len());
+                buf[..len].copy_from_slice(&p[..len]);
+                (id, len, MavMessage::extra_crc(id))
+            }
         };
         let sign = match &self.signing {
             Some((key, link_id)) => {

@@ -12,6 +12,7 @@
 //! - [`frame`]: sans-IO parsing of one UDP datagram into MAVLink 1/2 frames.
 //! - [`command`]: raw COMMAND_LONG/INT fields and the [`Outbound`] message type.
 //! - [`encode`]: MAVLink 2 serialization (optionally signed) of an [`Outbound`].
+//! - [`enum_repair`]: messages whose only fault is one undefined enum byte, made answerable.
 //! - [`endpoint`]: the `udpin:IP:PORT` / `udpout:IP:PORT` link address syntax.
 //! - [`signing`]: the signing key, signature verification with replay protection, and the
 //!   admission rule for unsigned frames.
@@ -21,6 +22,7 @@ pub mod angles;
 pub mod command;
 pub mod encode;
 pub mod endpoint;
+pub mod enum_repair;
 pub mod frame;
 pub mod ids;
 pub mod mission_item;

@@ -9,6 +9,16 @@
 //! - each (link id, system id, component id) is a stream whose timestamps must strictly rise;
 //! - a new stream more than one minute behind the local timestamp is refused;
 //! - the local timestamp is max(own clock, highest timestamp of any correctly signed frame).
+//!
+//! One deliberate addition (issue 10 item 10): a frame stamped more than [`FUTURE_WINDOW`]
+//! ahead of our own clock is refused. The spec's rules alone let one correctly signed frame
+//! stamped a day ahead (a key holder with a wrong clock, or such a frame replayed later) raise
+//! the local timestamp by a day, after which every new stream (a second GCS, a new link id,
+//! any stream after a key change) is "more than a minute behind" and refused until restart,
+//! and the stream it arrived on refuses its real owner for that day. Bounding what may be
+//! accepted keeps the local timestamp within a minute of our clock, so honest streams (whose
+//! clocks agree with ours within the minute the spec already assumes) always get in. A key
+//! change forgets the streams and the highest timestamp: they belong to the old key.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -21,6 +31,10 @@ use crate::frame::{Frame, SIGNATURE_LEN};
 pub const SIGNING_EPOCH_UNIX_S: u64 = 1_420_070_400;
 /// One minute in signing-timestamp units: how far behind a new stream may start.
 pub const NEW_STREAM_WINDOW: u64 = 60 * 100_000;
+/// How far ahead of our own clock a signed frame may be stamped (one minute, in signing
+/// timestamp units): further ahead is refused, so no frame can push the local timestamp out
+/// of reach of honest streams.
+pub const FUTURE_WINDOW: u64 = 60 * 100_000;
 /// Streams remembered at most; the stalest is forgotten first. Only key holders can create
 /// streams, so this bounds memory against a misbehaving peer rather than an attacker.
 pub const MAX_STREAMS: usize = 256;
@@ -155,6 +169,14 @@ pub enum SignatureError {
         /// The local timestamp.
         local: u64,
     },
+    /// A frame stamped more than [`FUTURE_WINDOW`] ahead of our own clock.
+    #[error("timestamp {timestamp} is more than a minute ahead of our clock {now}")]
+    FromTheFuture {
+        /// The frame's timestamp.
+        timestamp: u64,
+        /// Our clock as a signing timestamp.
+        now: u64,
+    },
 }
 
 /// Signature checking state for one receiving link.
@@ -170,9 +192,16 @@ impl Verifier {
         Verifier::default()
     }
 
-    /// Forget every stream (after a key change: the old streams belong to the old key).
+    /// Forget every stream and the highest timestamp seen (after a key change: they belong to
+    /// the old key).
     pub fn reset(&mut self) {
         self.streams.clear();
+        self.highest = 0;
+    }
+
+    /// The highest timestamp accepted so far (0 after a reset).
+    pub fn highest(&self) -> u64 {
+        self.highest
     }
 
     /// Check `frame` against `key`; `now` is the local clock as a signing timestamp.
@@ -191,6 +220,12 @@ impl Verifier {
             frame.header.system_id as u8,
             frame.header.component_id,
         );
+        if sig.timestamp > now.saturating_add(FUTURE_WINDOW) {
+            return Err(SignatureError::FromTheFuture {
+                timestamp: sig.timestamp,
+                now,
+            });
+        }
         let local = self.highest.max(now);
         match self.streams.get(&stream) {
             Some(&last) if sig.timestamp <= last => {
@@ -323,6 +358,85 @@ mod tests {
         assert_eq!(signing_timestamp(SIGNING_EPOCH_UNIX_S * 1_000_000), 0);
         assert_eq!(signing_timestamp(SIGNING_EPOCH_UNIX_S * 1_000_000 + 25), 2);
         assert_eq!(signing_timestamp(0), 0);
+    }
+
+    fn signed(key: &SigningKey, sys: u8, link: u8, timestamp: u64) -> Frame {
+        use crate::encode::{SignWith, encode_v2_frame};
+        use crate::frame::parse_datagram;
+        let bytes = encode_v2_frame(
+            sys,
+            190,
+            0,
+            0,
+            &[0; 9],
+            50,
+            Some(SignWith {
+                key,
+                link_id: link,
+                timestamp,
+            }),
+        );
+        let mut frames = parse_datagram(&bytes);
+        match frames.pop() {
+            Some(Ok(f)) => f,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_frame_stamped_a_day_ahead_does_not_lock_out_new_streams() {
+        let key = SigningKey::from_bytes([3; 32]);
+        let now = 1_000_000_000_000u64;
+        let day = 24 * 3600 * 100_000;
+        let mut v = Verifier::new();
+        assert_eq!(v.verify(&key, &signed(&key, 255, 0, now), now), Ok(()));
+        // One correctly signed frame a day ahead, on a stream of its own.
+        assert!(matches!(
+            v.verify(&key, &signed(&key, 250, 0, now + day), now + 10),
+            Err(SignatureError::FromTheFuture { .. })
+        ));
+        assert!(v.highest() < now + FUTURE_WINDOW);
+        // A second GCS, a new link id, and the first GCS's own stream all still get in.
+        assert_eq!(
+            v.verify(&key, &signed(&key, 251, 0, now + 20), now + 20),
+            Ok(())
+        );
+        assert_eq!(
+            v.verify(&key, &signed(&key, 255, 3, now + 30), now + 30),
+            Ok(())
+        );
+        assert_eq!(
+            v.verify(&key, &signed(&key, 255, 0, now + 40), now + 40),
+            Ok(())
+        );
+        // Within the window ahead is accepted (clocks a little apart), and the spec's rules
+        // still hold: a new stream more than a minute behind that is refused...
+        let ahead = now + FUTURE_WINDOW - 100;
+        assert_eq!(
+            v.verify(&key, &signed(&key, 252, 0, ahead), now + 50),
+            Ok(())
+        );
+        assert!(matches!(
+            v.verify(
+                &key,
+                &signed(&key, 253, 0, now - NEW_STREAM_WINDOW),
+                now + 60
+            ),
+            Err(SignatureError::StaleStream { .. })
+        ));
+        // ...but a stream at our own clock is within a minute of it and gets in.
+        assert_eq!(
+            v.verify(&key, &signed(&key, 254, 0, now + 70), now + 70),
+            Ok(())
+        );
+        // A key change forgets the streams and the highest timestamp.
+        v.reset();
+        assert_eq!(v.highest(), 0);
+        let key2 = SigningKey::from_bytes([4; 32]);
+        assert_eq!(
+            v.verify(&key2, &signed(&key2, 255, 0, now + 80), now + 80),
+            Ok(())
+        );
     }
 
     #[test]

@@ -10,6 +10,7 @@
 use std::net::SocketAddr;
 use std::time::Instant;
 
+use heli_protocol::enum_repair::repair_enum;
 use heli_protocol::mavlink::Message;
 use heli_protocol::signing::{Admission, DropReason, Verifier, admit, signing_timestamp};
 use heli_protocol::tlog::never_log;
@@ -196,7 +197,14 @@ impl LinkCore {
                 Some(id) => id,
                 None => return,
             },
-            _ => self.peers.heard(endpoint, from, now, authenticated),
+            _ => match self.peers.heard(endpoint, from, now, authenticated) {
+                Some(id) => id,
+                None => {
+                    // Table full of ground stations being served: see peers' admission rule.
+                    self.stats.refused_peers += 1;
+                    return;
+                }
+            },
         };
         if frame.header.system_id == u32::from(self.system_id)
             && frame.header.component_id == self.component_id
@@ -256,10 +264,26 @@ impl LinkCore {
                             mission_type: i.mission_type,
                         }
                     }
-                    None => {
-                        self.stats.dropped_undecodable += 1;
-                        return;
-                    }
+                    // PARAM_SET / mission requests with an undefined param_type or mission_type
+                    // still deserve their PARAM_VALUE or MISSION_ACK.
+                    None => match repair_enum(frame.version, frame.msg_id, frame.payload()) {
+                        Some((m, value)) => {
+                            if !addressed_to(
+                                m.target_system_id(),
+                                m.target_component_id(),
+                                self.system_id,
+                                self.component_id,
+                            ) {
+                                self.stats.dropped_other_target += 1;
+                                return;
+                            }
+                            InboundMessage::InvalidEnum { message: m, value }
+                        }
+                        None => {
+                            self.stats.dropped_undecodable += 1;
+                            return;
+                        }
+                    },
                 },
             },
         };

@@ -88,6 +88,15 @@ pub enum InboundMessage {
         /// Addressed component (ours or 0).
         target_component: u8,
     },
+    /// A PARAM_SET or mission-protocol request whose only fault is one enum byte the dialect
+    /// does not define (`param_type`, `mission_type`; see `heli_protocol::enum_repair`),
+    /// addressed to us: it still deserves its PARAM_VALUE or MISSION_ACK.
+    InvalidEnum {
+        /// The message with a valid stand-in for the bad byte (REAL32, or MISSION).
+        message: MavMessage,
+        /// The byte received.
+        value: u8,
+    },
     /// A MISSION_ITEM/MISSION_ITEM_INT the dialect cannot decode (unknown MAV_CMD or
     /// MAV_FRAME), addressed to us: refuse the upload it belongs to with
     /// MAV_MISSION_UNSUPPORTED.
@@ -131,6 +140,8 @@ pub struct LinkStats {
     pub dropped_other_target: u64,
     /// Sends to a peer that is forgotten or not allowed.
     pub dropped_no_peer: u64,
+    /// Frames from new udpin peers refused because the peer table was full of active ones.
+    pub refused_peers: u64,
     /// Datagrams sent.
     pub sent: u64,
     /// Datagrams the socket refused.

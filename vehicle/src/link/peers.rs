@@ -1,7 +1,17 @@
 //! Who the vehicle talks to: the udpin peers it has heard and the fixed udpout targets.
 //!
 //! Pure bookkeeping: the driver passes `now`. A udpin peer is remembered from its first admitted
-//! frame until it has been silent for the peer timeout. Each destination has its own outgoing
+//! frame until it has been silent for the peer timeout.
+//!
+//! Admission (issue 10 item 3): at most [`MAX_PEERS`] udpin peers. Ground stations already
+//! served keep their service: when the table is full, a newcomer may only take the place of a
+//! peer that has been silent for [`PEER_IDLE`] (the longest-silent, unauthenticated ones
+//! first); under signing an authenticated newcomer may also take the place of an
+//! unauthenticated peer (which gets nothing anyway), and an unauthenticated one never takes an
+//! authenticated peer's. Otherwise the newcomer is refused: its frames are dropped (counted in
+//! `LinkStats::refused_peers`) until a place frees up. The old rule evicted the stalest peer
+//! for every newcomer, so 40 sockets heartbeating at 1 Hz churned the table and the first
+//! GCS's ATTITUDE fell from 20 to 14 Hz. Each destination has its own outgoing
 //! sequence counter, so every ground station sees gap-free sequence numbers from us and can
 //! measure packet loss from them (a shared counter would show the frames sent to others as loss).
 
@@ -12,9 +22,10 @@ use std::time::{Duration, Instant};
 /// new id.
 pub type PeerId = u64;
 
-/// Peers remembered at most. When full, the longest-silent unauthenticated peer makes room
-/// (then the longest-silent of all), so spoofed sources cannot push out a signed ground station.
+/// Peers remembered at most (see the admission rule in the module doc).
 pub const MAX_PEERS: usize = 32;
+/// Silence after which a peer's place may go to a newcomer: three missed 1 Hz heartbeats.
+pub const PEER_IDLE: Duration = Duration::from_secs(3);
 
 /// A destination the link can send to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -81,15 +92,16 @@ impl PeerTable {
             .map(|t| t.id)
     }
 
-    /// Record an admitted frame from `addr` on udpin `endpoint`. Authentication, once earned,
-    /// stays until [`PeerTable::clear_authentication`].
+    /// Record an admitted frame from `addr` on udpin `endpoint`; `None` when the table is full
+    /// and no place may be taken (the module doc's admission rule). Authentication, once
+    /// earned, stays until [`PeerTable::clear_authentication`].
     pub fn heard(
         &mut self,
         endpoint: usize,
         addr: SocketAddr,
         now: Instant,
         authenticated: bool,
-    ) -> PeerId {
+    ) -> Option<PeerId> {
         if let Some(p) = self
             .peers
             .iter_mut()
@@ -97,18 +109,27 @@ impl PeerTable {
         {
             p.last_heard = Some(now);
             p.authenticated |= authenticated;
-            return p.id;
+            return Some(p.id);
         }
         if self.peers.len() >= MAX_PEERS {
+            let idle = |p: &Peer| {
+                p.last_heard
+                    .is_none_or(|t| now.saturating_duration_since(t) >= PEER_IDLE)
+            };
             let victim = self
                 .peers
                 .iter()
                 .enumerate()
+                .filter(|(_, p)| {
+                    if p.authenticated {
+                        authenticated && idle(p)
+                    } else {
+                        idle(p) || authenticated
+                    }
+                })
                 .min_by_key(|(_, p)| (p.authenticated, p.last_heard))
-                .map(|(i, _)| i);
-            if let Some(i) = victim {
-                self.peers.swap_remove(i);
-            }
+                .map(|(i, _)| i)?;
+            self.peers.swap_remove(victim);
         }
         let id = self.next_id;
         self.next_id += 1;
@@ -120,7 +141,7 @@ impl PeerTable {
             last_heard: Some(now),
             next_seq: 0,
         });
-        id
+        Some(id)
     }
 
     /// Forget udpin peers silent for longer than the timeout; returns how many were forgotten.
@@ -175,17 +196,21 @@ mod tests {
         SocketAddr::from(([127, 0, 0, 1], port))
     }
 
+    fn seen(t: &mut PeerTable, e: usize, a: SocketAddr, now: Instant, auth: bool) -> PeerId {
+        t.heard(e, a, now, auth).expect("admitted")
+    }
+
     #[test]
     fn ids_are_stable_while_remembered_and_new_after_expiry() {
         let t0 = Instant::now();
         let mut t = PeerTable::new(&[(1, addr(14550))], Duration::from_secs(10));
         assert_eq!(t.target_of(1), Some(0));
         assert_eq!(t.target_of(0), None);
-        let a = t.heard(0, addr(5000), t0, false);
-        let b = t.heard(0, addr(5001), t0, false);
+        let a = seen(&mut t, 0, addr(5000), t0, false);
+        let b = seen(&mut t, 0, addr(5001), t0, false);
         assert_ne!(a, b);
         assert_eq!(
-            t.heard(0, addr(5000), t0 + Duration::from_secs(9), false),
+            seen(&mut t, 0, addr(5000), t0 + Duration::from_secs(9), false),
             a
         );
         // b silent for 11 s, a for 2 s.
@@ -193,7 +218,7 @@ mod tests {
         assert!(t.get(b).is_none());
         assert!(t.get(a).is_some());
         assert!(t.get(0).is_some(), "udpout targets are never forgotten");
-        let b2 = t.heard(0, addr(5001), t0 + Duration::from_secs(12), false);
+        let b2 = seen(&mut t, 0, addr(5001), t0 + Duration::from_secs(12), false);
         assert_ne!(b2, b);
     }
 
@@ -202,8 +227,8 @@ mod tests {
         let t0 = Instant::now();
         let mut t = PeerTable::new(&[], Duration::from_secs(10));
         assert_ne!(
-            t.heard(0, addr(1), t0, false),
-            t.heard(1, addr(1), t0, false)
+            seen(&mut t, 0, addr(1), t0, false),
+            seen(&mut t, 1, addr(1), t0, false)
         );
     }
 
@@ -211,13 +236,13 @@ mod tests {
     fn signing_limits_recipients_to_authenticated_peers() {
         let t0 = Instant::now();
         let mut t = PeerTable::new(&[(2, addr(14550))], Duration::from_secs(10));
-        let a = t.heard(0, addr(1), t0, false);
-        let b = t.heard(0, addr(2), t0, true);
+        let a = seen(&mut t, 0, addr(1), t0, false);
+        let b = seen(&mut t, 0, addr(2), t0, true);
         let ids = |t: &PeerTable, s| t.allowed(s).map(|p| p.id).collect::<Vec<_>>();
         assert_eq!(ids(&t, false), vec![0, a, b]);
         assert_eq!(ids(&t, true), vec![0, b]);
         // Authentication sticks across unsigned heartbeats...
-        t.heard(0, addr(2), t0, false);
+        seen(&mut t, 0, addr(2), t0, false);
         assert_eq!(ids(&t, true), vec![0, b]);
         // ...until the key changes.
         t.clear_authentication();
@@ -228,8 +253,8 @@ mod tests {
     fn sequence_numbers_are_per_destination_and_wrap() {
         let t0 = Instant::now();
         let mut t = PeerTable::new(&[], Duration::from_secs(10));
-        let a = t.heard(0, addr(1), t0, false);
-        let b = t.heard(0, addr(2), t0, false);
+        let a = seen(&mut t, 0, addr(1), t0, false);
+        let b = seen(&mut t, 0, addr(2), t0, false);
         assert_eq!(t.next_seq(a), Some(0));
         assert_eq!(t.next_seq(a), Some(1));
         assert_eq!(t.next_seq(b), Some(0));
@@ -241,21 +266,56 @@ mod tests {
     }
 
     #[test]
-    fn a_full_table_evicts_the_stalest_unauthenticated_peer() {
+    fn forty_heartbeating_peers_leave_the_first_thirty_two_their_service() {
         let t0 = Instant::now();
-        let mut t = PeerTable::new(&[], Duration::from_secs(100));
-        let signed = t.heard(0, addr(1), t0, true);
-        let first_unsigned = t.heard(0, addr(2), t0 + Duration::from_secs(1), false);
-        for i in 0..(MAX_PEERS as u16 - 2) {
-            t.heard(0, addr(100 + i), t0 + Duration::from_secs(2), false);
+        let mut t = PeerTable::new(&[], Duration::from_secs(10));
+        let first = seen(&mut t, 0, addr(1000), t0, false);
+        // 40 sockets heartbeating once a second for 10 s.
+        let mut refused = 0;
+        for s in 0..10u64 {
+            for i in 0..40u16 {
+                let now = t0 + Duration::from_millis(s * 1000 + u64::from(i) * 20);
+                if t.heard(0, addr(1000 + i), now, false).is_none() {
+                    refused += 1;
+                }
+            }
         }
         assert_eq!(t.all().count(), MAX_PEERS);
-        t.heard(0, addr(9999), t0 + Duration::from_secs(3), false);
-        assert_eq!(t.all().count(), MAX_PEERS);
-        assert!(
-            t.get(signed).is_some(),
-            "the signed peer survives although it is stalest"
+        assert_eq!(
+            refused,
+            8 * 10,
+            "the 8 late sockets are refused, every time"
         );
-        assert!(t.get(first_unsigned).is_none());
+        assert!(t.get(first).is_some(), "the first GCS was never evicted");
+        // One of the served peers goes silent: after PEER_IDLE its place is free.
+        let later = t0 + Duration::from_secs(10) + PEER_IDLE;
+        for i in 1..32u16 {
+            seen(&mut t, 0, addr(1000 + i), later, false);
+        }
+        assert!(t.heard(0, addr(1035), later, false).is_some());
+        assert!(t.get(first).is_none(), "the idle one made room");
+    }
+
+    #[test]
+    fn under_signing_an_unauthenticated_newcomer_never_takes_a_signed_peers_place() {
+        let t0 = Instant::now();
+        let mut t = PeerTable::new(&[], Duration::from_secs(100));
+        let signed = seen(&mut t, 0, addr(1), t0, true);
+        let unsigned = seen(&mut t, 0, addr(2), t0, false);
+        for i in 0..(MAX_PEERS as u16 - 2) {
+            seen(&mut t, 0, addr(100 + i), t0, true);
+        }
+        // Everyone idle for a long time; an unauthenticated newcomer takes the unsigned one.
+        let late = t0 + Duration::from_secs(50);
+        assert!(t.heard(0, addr(9998), late, false).is_some());
+        assert!(t.get(unsigned).is_none());
+        assert!(t.get(signed).is_some());
+        // Table full of signed peers and the newcomer unsigned: refused, however idle they are.
+        let n = seen(&mut t, 0, addr(9998), late, true);
+        assert_eq!(t.heard(0, addr(9997), late, false), None);
+        // An authenticated newcomer takes an idle signed peer's place (the stalest).
+        assert!(t.heard(0, addr(9996), late, true).is_some());
+        assert!(t.get(signed).is_none());
+        assert!(t.get(n).is_some());
     }
 }

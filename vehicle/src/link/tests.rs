@@ -355,3 +355,48 @@ fn setup_signing_never_reaches_the_log() {
     assert!(!planned.datagrams.is_empty());
     assert!(planned.tlog.is_none());
 }
+
+#[test]
+fn param_set_and_mission_requests_with_undefined_types_still_surface() {
+    use heli_protocol::dialect::{MISSION_COUNT_DATA, PARAM_SET_DATA};
+    use heli_protocol::enum_repair::with_raw_byte;
+    use mavlink::Message;
+    let ser = |m: &MavMessage| {
+        let mut buf = [0u8; 255];
+        let n = m.ser(mavlink::MavlinkVersion::V2, &mut buf);
+        buf[..n].to_vec()
+    };
+    let frame = |id: u32, p: &[u8]| {
+        heli_protocol::encode::encode_v2_frame(255, 190, 0, id, p, MavMessage::extra_crc(id), None)
+    };
+    let set = ser(&MavMessage::PARAM_SET(PARAM_SET_DATA {
+        param_value: 2.0,
+        target_system: 1,
+        target_component: 1,
+        ..Default::default()
+    }));
+    let count = ser(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 3,
+        target_system: 1,
+        target_component: 1,
+        ..Default::default()
+    }));
+    let mut core = LinkCore::new(&config(None));
+    for (id, payload, offset) in [(23, &set, 22), (44, &count, 4)] {
+        for bad in [0u8, 11, 200, 255] {
+            if id == 44 && (bad == 0 || bad == 255) {
+                continue; // MISSION and ALL are defined mission types
+            }
+            let p = with_raw_byte(payload, offset, bad);
+            let r = core.on_datagram(0, addr(5000), &frame(id, &p), Instant::now(), UNIX_US);
+            assert_eq!(r.inbound.len(), 1, "id {id} byte {bad}");
+            match &r.inbound[0].message {
+                InboundMessage::InvalidEnum { message, value } => {
+                    assert_eq!((message.message_id(), *value), (id, bad));
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+    }
+    assert_eq!(core.stats().dropped_undecodable, 0);
+}

@@ -19,7 +19,11 @@ use super::mission::item::{self, Envelope};
 use super::mission::{MissionChange, Replies, Sender};
 use super::{Effect, Snapshot, VehicleLink};
 use crate::link::{Destination, Inbound, InboundMessage};
-use heli_protocol::dialect::{MavModeFlag, MavResult, MavSeverity, MavType, TIMESYNC_DATA};
+use heli_protocol::dialect::{
+    MISSION_ACK_DATA, MavMissionResult, MavMissionType, MavModeFlag, MavResult, MavSeverity,
+    MavType, TIMESYNC_DATA,
+};
+use heli_protocol::enum_repair::MISSION_ACK_MISSION_TYPE_OFFSET;
 use heli_protocol::mavlink::Message;
 use heli_protocol::{FlightMode, MavMessage, Outbound, SigningKey};
 
@@ -63,6 +67,11 @@ impl VehicleLink {
             } => {
                 let r = self.missions.undecodable_item(from, *seq, *mission_type);
                 self.mission_replies((r, MissionChange::None));
+            }
+            InboundMessage::InvalidEnum { message, value } => {
+                if self.addressed(message.target_system_id(), message.target_component_id()) {
+                    self.invalid_enum(from, message, *value);
+                }
             }
             InboundMessage::Known(msg) => {
                 if self.addressed(msg.target_system_id(), msg.target_component_id()) {
@@ -229,6 +238,32 @@ impl VehicleLink {
             MavMessage::SETUP_SIGNING(s) => self.setup_signing(s.secret_key),
             _ => {}
         }
+    }
+
+    /// A PARAM_SET or mission request with an undefined `param_type` / `mission_type`:
+    /// the set is refused with the unchanged value; the mission request gets
+    /// MAV_MISSION_UNSUPPORTED carrying the type it asked for.
+    fn invalid_enum(&mut self, from: Sender, msg: &MavMessage, value: u8) {
+        if let MavMessage::PARAM_SET(m) = msg {
+            self.param_set_checked(m, Some(value));
+            return;
+        }
+        self.warn(&format!("mission_type {value} unknown"));
+        let ack = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: from.system,
+            target_component: from.component,
+            mavtype: MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        });
+        self.out.push((
+            Destination::Peer(from.peer),
+            Outbound::Patched {
+                message: ack,
+                offset: MISSION_ACK_MISSION_TYPE_OFFSET as u8,
+                value,
+            },
+        ));
     }
 
     /// SETUP_SIGNING: refused while armed; an all-zero key turns signing off. The key is

@@ -218,7 +218,7 @@ fn msgs(out: &[(Destination, Outbound)]) -> Vec<MavMessage> {
     out.iter()
         .filter_map(|(_, o)| match o {
             Outbound::Message(m) => Some(m.clone()),
-            Outbound::RawCommandAck { .. } => None,
+            Outbound::RawCommandAck { .. } | Outbound::Patched { .. } => None,
         })
         .collect()
 }

@@ -201,6 +201,22 @@ impl Missions {
         env: &Envelope,
         now: f64,
     ) -> (Replies, MissionChange) {
+        if m.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION {
+            // A fence or rally item belongs to no transfer (we never accept those uploads):
+            // refuse it for its own type, and keep a MISSION upload in progress going by
+            // asking again for the item it needs (issue 10 item 8: it used to stop silently).
+            let mut r = vec![ack(
+                &from,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                m.mission_type,
+                0,
+            )];
+            if let Some(u) = self.upload.as_mut().filter(|u| u.from == from) {
+                u.last_request = now;
+                r.extend(self.request_next());
+            }
+            return (r, MissionChange::None);
+        }
         let Some(u) = self.upload.as_mut().filter(|u| u.from == from) else {
             return (Vec::new(), MissionChange::None);
         };
@@ -617,6 +633,30 @@ mod tests {
         );
         // A legacy item switches our requests to MISSION_REQUEST; the upload completes.
         let (r, change) = m.item(GCS, &attitude(1, 1.0, 0.0, 0.0), true, &env(), 0.0);
+        assert_eq!(acks(&r), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
+        assert_eq!(change, MissionChange::Replaced);
+    }
+
+    #[test]
+    fn a_fence_item_in_a_mission_upload_does_not_stop_the_transfer() {
+        let mut m = Missions::default();
+        m.count(GCS, &count(2), false, 0.0);
+        m.item(GCS, &attitude(0, 1.0, 5.0, 0.0), false, &env(), 0.1);
+        let fence = MISSION_ITEM_INT_DATA {
+            mission_type: MavMissionType::MAV_MISSION_TYPE_FENCE,
+            ..attitude(1, 1.0, 5.0, 0.0)
+        };
+        let (r, _) = m.item(GCS, &fence, false, &env(), 0.2);
+        assert_eq!(acks(&r), vec![MavMissionResult::MAV_MISSION_UNSUPPORTED]);
+        assert!(matches!(&r[0].1, MavMessage::MISSION_ACK(a)
+            if a.mission_type == MavMissionType::MAV_MISSION_TYPE_FENCE));
+        assert_eq!(
+            requested(&r),
+            vec![1],
+            "the MISSION item is asked for again"
+        );
+        assert!(m.uploading());
+        let (r, change) = m.item(GCS, &attitude(1, 1.0, 5.0, 0.0), false, &env(), 0.3);
         assert_eq!(acks(&r), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
         assert_eq!(change, MissionChange::Replaced);
     }
