@@ -13,6 +13,9 @@
 //! - [`command`]: raw COMMAND_LONG/INT fields and the [`Outbound`] message type.
 //! - [`encode`]: MAVLink 2 serialization (optionally signed) of an [`Outbound`].
 //! - [`enum_repair`]: messages whose only fault is one undefined enum byte, made answerable.
+//! - [`hil`]: the HIL wire contract with the plant (simulator process or hardware bridge):
+//!   messages, units, encoder counts ↔ angles, a stream deframer for serial lines.
+//! - `hil_io` (feature `io`, the only sockets here): blocking UDP and serial HIL transports.
 //! - [`endpoint`]: the `udpin:IP:PORT` / `udpout:IP:PORT` link address syntax.
 //! - [`signing`]: the signing key, signature verification with replay protection, and the
 //!   admission rule for unsigned frames.
@@ -24,6 +27,9 @@ pub mod encode;
 pub mod endpoint;
 pub mod enum_repair;
 pub mod frame;
+pub mod hil;
+#[cfg(feature = "io")]
+pub mod hil_io;
 pub mod ids;
 pub mod mission_item;
 pub mod mission_raw;

@@ -9,6 +9,8 @@
 //! - [`model`]: eqs (1a)–(1c) and RK4; [`params`]: Table 1.
 //! - [`profile`]: `paper` and `rig`; [`scenario`]: the paper's four tests.
 //! - [`simulator`]: the stepped plant with rotors, stops, disturbances and sensors.
+//! - [`serve`]: the simulator behind a MAVLink HIL link, in lockstep, with injected faults
+//!   (behind `heli-sim serve`).
 //! - [`replay`]: the open-loop replay of logged rotor commands behind `heli-sim replay`.
 
 pub mod error;
@@ -17,6 +19,7 @@ pub mod params;
 pub mod profile;
 pub mod replay;
 pub mod scenario;
+pub mod serve;
 pub mod simulator;
 mod toml_io;
 

@@ -1,5 +1,5 @@
 //! `heli-sim`: command-line front end of the simulator library. Parses arguments, dispatches
-//! to [`heli_sim::replay`] or lists the built-ins, and maps errors to exit codes
+//! to [`heli_sim::replay`] or [`heli_sim::serve`] or lists the built-ins, and maps errors to exit codes
 //! (0 ok, 1 error, 2 bad usage).
 
 use std::fs::File;
@@ -56,6 +56,33 @@ enum Command {
         #[arg(long)]
         measured: bool,
     },
+    /// Serve the simulator over a MAVLink HIL link, in lockstep, until killed.
+    ///
+    /// In: HIL_ACTUATOR_CONTROLS with the lockstep flag (rotor forces, N). Out: WHEEL_DISTANCE
+    /// (encoder counts, timestamp, rates where the profile has them). Faults: PARAM_SET of the
+    /// SIM_* parameters on the link, or --fault. See docs/hardware.md.
+    Serve {
+        /// Link: udpin:IP:PORT (the vehicle connects with udpout), udpout:IP:PORT, or
+        /// serial:PATH:BAUD.
+        #[arg(long, value_name = "ADDR")]
+        link: heli_protocol::hil_io::HilEndpoint,
+        /// Built-in profile name (paper, rig) or path to a profile TOML file.
+        #[arg(long, value_name = "NAME|PATH", default_value = "paper")]
+        profile: String,
+        /// Built-in scenario name or path: its mass changes and disturbances act on the
+        /// plant (its set-points are the vehicle's business).
+        #[arg(long, value_name = "NAME|PATH")]
+        scenario: Option<String>,
+        /// Seed of the sensor noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// System id to send as (the vehicle's).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=255))]
+        sysid: u8,
+        /// A fault parameter change at plant time T s, e.g. 2.5:SIM_DROP=4 (repeatable).
+        #[arg(long = "fault", value_name = "T:NAME=VALUE")]
+        faults: Vec<heli_sim::serve::faults::ScheduledFault>,
+    },
     /// List the built-in profiles with their descriptions.
     Profiles,
     /// List the built-in scenarios with their descriptions.
@@ -99,6 +126,50 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 replay::replay(BufReader::new(file), &mut out, &opts)
                     .with_context(|| format!("replaying {}", inputs.display()))?;
             }
+        }
+        Command::Serve {
+            link,
+            profile,
+            scenario,
+            seed,
+            sysid,
+            faults,
+        } => {
+            let profile = Profile::resolve(&profile)?;
+            let (params, disturbances) = match scenario {
+                Some(s) => {
+                    let s = Scenario::resolve(&s)?;
+                    (
+                        s.plant_params(&heli_sim::HeliParams::default()),
+                        s.disturbances,
+                    )
+                }
+                None => (heli_sim::HeliParams::default(), Vec::new()),
+            };
+            let opts = heli_sim::serve::ServeOptions {
+                params,
+                profile,
+                disturbances,
+                seed,
+                faults,
+                system_id: sysid,
+            };
+            let mut port = heli_protocol::hil_io::HilPort::open(
+                &link,
+                sysid,
+                heli_protocol::hil::PLANT_COMPONENT_ID,
+            )
+            .with_context(|| format!("cannot open --link {link}"))?;
+            let local = port
+                .local_addr()
+                .map(|a| a.to_string())
+                .unwrap_or_else(|| link.to_string());
+            eprintln!(
+                "heli-sim: serving profile {} on {link} ({local}), lockstep",
+                opts.profile.name
+            );
+            let stop = std::sync::atomic::AtomicBool::new(false);
+            heli_sim::serve::serve(&mut port, &opts, &stop, |n| eprintln!("heli-sim: {n}"))?;
         }
         Command::Profiles => {
             for name in Profile::builtin_names() {

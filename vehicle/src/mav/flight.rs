@@ -105,6 +105,9 @@ impl VehicleLink {
         if self.armed() {
             return Ok(());
         }
+        if let Some(why) = &snap.plant_fault {
+            return Err(denied(format!("ARM refused: {why}")));
+        }
         // A NaN rate counts as moving (f64::max would skip it).
         let moving = snap
             .rates
@@ -149,6 +152,20 @@ impl VehicleLink {
             }
             m => Err(denied(format!("DISARM refused in {m}: use LAND"))),
         }
+    }
+
+    /// The plant failed (dead or stale link, encoder fault): rotors off at once whatever
+    /// the mode, since nothing can be flown on a measurement that is not there, with a
+    /// CRITICAL STATUSTEXT. Arming stays refused (see [`Snapshot::plant_fault`]).
+    pub fn plant_failed(&mut self, why: &str) {
+        if self.armed() {
+            self.effects.push(Effect::Disarm);
+            self.switch(FlightMode::Standby);
+        }
+        self.tell(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            &format!("plant failure: {why}; rotors off"),
+        );
     }
 
     fn disarm_now(&mut self, why: &str) {

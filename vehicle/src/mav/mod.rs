@@ -60,6 +60,9 @@ pub struct Snapshot {
     pub zeta_c: f64,
     /// Link, loop and plant health for SYS_STATUS.
     pub health: crate::health::Health,
+    /// Why the plant cannot be flown (dead or stale HIL link, encoder fault); `None` while
+    /// it is healthy. Latched for the run.
+    pub plant_fault: Option<String>,
 }
 
 impl Snapshot {

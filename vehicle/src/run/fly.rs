@@ -13,6 +13,7 @@
 //! stepped with the rotors off and settles there; a plant without one (the `paper`
 //! profile, which would fall forever) is held still, as an operator holds the rig.
 
+use super::PlantChoice;
 use super::RunConfig;
 use super::indices::Indices;
 use super::pacer::{Pacer, Speed};
@@ -23,7 +24,8 @@ use crate::link::{DEFAULT_PEER_TIMEOUT, Destination, Inbound, Link, LinkConfig};
 use crate::mav::{Effect, Identity, Persistence, Snapshot, VehicleLink};
 use crate::params::file;
 use crate::pilot::Pilot;
-use crate::plant::{Plant, PlantMeasurement, SimPlant};
+use crate::plant::hil::{DEFAULT_RETRY, HilConfig, HilPlant};
+use crate::plant::{Plant, PlantError, PlantMeasurement, SimPlant};
 use heli_protocol::dialect::MavSeverity;
 use heli_protocol::{Outbound, ids};
 use std::future::Future;
@@ -57,13 +59,24 @@ struct Flight {
     health: Health,
     /// Why the parameter file cannot be used (for SYS_STATUS's texts), if it cannot.
     params_problem: Option<String>,
+    /// The plant failed (latched): why, for the snapshot, SYS_STATUS and refusals.
+    plant_fault: Option<String>,
 }
 
 /// Build the plant, the pilot, the state machine and the link from `cfg`, then fly until
 /// `shutdown` resolves.
 pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow::Result<Summary> {
     let profile = heli_sim::Profile::resolve(&cfg.profile)?;
-    let plant = SimPlant::new(&cfg.profile, cfg.seed)?;
+    let plant: Box<dyn Plant> = match &cfg.plant {
+        PlantChoice::Sim => Box::new(SimPlant::new(&cfg.profile, cfg.seed)?),
+        PlantChoice::Hil(ep) => Box::new(HilPlant::connect(HilConfig {
+            endpoint: ep.clone(),
+            encoders: crate::plant::hil::encoders_of(&profile),
+            timeout: cfg.plant_timeout,
+            retry: DEFAULT_RETRY.min(cfg.plant_timeout / 4),
+            system_id: cfg.system_id,
+        })?),
+    };
     let start = load_params(&profile, cfg.params.as_deref(), cfg.controller);
     for n in &start.notes {
         tracing::warn!("{n}");
@@ -110,7 +123,7 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
     };
     fly(
         FlyParts {
-            plant: Box::new(plant),
+            plant,
             hold_when_disarmed: profile.stops.is_none(),
             store: start.store,
             persist: start.persist,
@@ -198,6 +211,7 @@ pub async fn fly(
         monitor: HealthMonitor::default(),
         health: Health::default(),
         params_problem: parts.params_problem,
+        plant_fault: None,
     };
     let mut pacer = Pacer::new(dt, speed);
     tokio::pin!(shutdown);
@@ -250,6 +264,7 @@ impl Flight {
             zeta_e: self.indices.zeta_e,
             zeta_c: self.indices.zeta_c,
             health: self.health,
+            plant_fault: self.plant_fault.clone(),
         }
     }
 
@@ -262,7 +277,12 @@ impl Flight {
             plant: self.plant.faults(),
             params_problem: self.params_problem.clone(),
         };
-        let (health, notices) = self.monitor.update(now, &counters);
+        let (mut health, notices) = self.monitor.update(now, &counters);
+        if self.plant_fault.is_some() {
+            // Nothing is stabilised or driven on a failed plant (SYS_STATUS health bits).
+            health.control_ok = false;
+            health.motors_ok = false;
+        }
         self.health = health;
         for n in notices {
             let severity = if n.error {
@@ -276,6 +296,20 @@ impl Flight {
         }
     }
 
+    /// A plant step failed: latch it, stop commanding thrust (the state machine disarms
+    /// and tells every ground station) and say so on stderr. Later failures of a latched
+    /// plant are the same fault and are not announced again.
+    fn plant_failed(&mut self, e: PlantError) {
+        if self.plant_fault.is_some() {
+            return;
+        }
+        let why = e.to_string();
+        tracing::error!("{why}; rotors off");
+        self.vehicle.plant_failed(&why);
+        self.plant_fault = Some(why);
+        self.apply_effects();
+    }
+
     async fn control_tick(&mut self, now: f64, dt: f64) {
         if std::mem::take(&mut self.save_due) {
             let out = self.save_params();
@@ -287,17 +321,22 @@ impl Flight {
         self.send(out).await;
         self.apply_effects();
         let m = self.measured;
-        if self.armed {
+        let stepped = if self.armed {
             let out = self.pilot.tick(&m, dt);
-            self.plant.step(out.front, out.back, dt);
             self.indices.add(&out, dt);
             self.last = out;
+            self.plant.step(out.front, out.back, dt)
         } else {
             self.pilot.reset(&m);
             self.last = Output::default();
-            if !self.hold_when_disarmed {
-                self.plant.step(0.0, 0.0, dt);
+            if self.hold_when_disarmed {
+                self.plant.hold()
+            } else {
+                self.plant.step(0.0, 0.0, dt)
             }
+        };
+        if let Err(e) = stepped {
+            self.plant_failed(e);
         }
     }
 
@@ -321,8 +360,12 @@ impl Flight {
                     self.pilot.reset(&self.measured);
                     self.indices = Indices::default();
                     self.armed = true;
+                    self.plant.set_armed(true);
                 }
-                Effect::Disarm => self.armed = false,
+                Effect::Disarm => {
+                    self.armed = false;
+                    self.plant.set_armed(false);
+                }
                 Effect::SetTarget { elevation, travel } => self.pilot.set_target(elevation, travel),
                 Effect::SetController(name) => {
                     if let Err(e) = self.pilot.switch_controller(name) {

@@ -50,6 +50,44 @@ pub struct Args {
     /// Seed of the simulator's sensor noise
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub seed: u64,
+    /// What flies: `sim` (the simulator in this process) or `hil:ENDPOINT`, a plant over a
+    /// MAVLink HIL link in lockstep (`heli-sim serve` or a hardware bridge), ENDPOINT being
+    /// udpout:IP:PORT, udpin:IP:PORT or serial:PATH:BAUD. --profile must name the plant's
+    /// profile (its encoders, stops and limits).
+    #[arg(long, default_value = "sim", value_name = "sim|hil:ENDPOINT")]
+    pub plant: PlantChoice,
+    /// HIL plant: declare the link dead (or the data stale) after this many ms of wall time
+    /// without a valid answer (20–10000)
+    #[arg(long, default_value_t = 250, value_name = "MS", value_parser = clap::value_parser!(u64).range(20..=10000))]
+    pub plant_timeout: u64,
+}
+
+/// Which plant `run` flies.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PlantChoice {
+    /// The simulator in this process.
+    Sim,
+    /// A plant over a HIL link.
+    Hil(heli_protocol::hil_io::HilEndpoint),
+}
+
+impl std::str::FromStr for PlantChoice {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "sim" {
+            return Ok(Self::Sim);
+        }
+        match s.strip_prefix("hil:") {
+            Some(ep) => ep
+                .parse()
+                .map(Self::Hil)
+                .map_err(|e| format!("--plant {s}: {e}")),
+            None => Err(format!(
+                "--plant {s:?}: expected sim or hil:ENDPOINT (hil:udpout:127.0.0.1:5760, hil:serial:/dev/ttyUSB0:921600)"
+            )),
+        }
+    }
 }
 
 /// The validated configuration of a run.
@@ -75,6 +113,10 @@ pub struct RunConfig {
     pub log: Option<PathBuf>,
     /// Noise seed.
     pub seed: u64,
+    /// What flies.
+    pub plant: PlantChoice,
+    /// HIL dead/stale timeout.
+    pub plant_timeout: std::time::Duration,
 }
 
 /// Control rates accepted, Hz.
@@ -116,6 +158,8 @@ impl TryFrom<Args> for RunConfig {
             signing_key: a.signing_key,
             log: a.log,
             seed: a.seed,
+            plant: a.plant,
+            plant_timeout: std::time::Duration::from_millis(a.plant_timeout),
         })
     }
 }

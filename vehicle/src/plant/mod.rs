@@ -1,5 +1,9 @@
-//! The plant seam the vehicle owns: whatever flies (the in-process simulator now, a
-//! simulator over a MAVLink HIL link or the real rig later) is stepped through [`Plant`].
+//! The plant seam the vehicle owns: whatever flies (the in-process simulator, the simulator
+//! process or a hardware bridge over a MAVLink HIL link, [`hil::HilPlant`]) is stepped
+//! through [`Plant`]. A step can fail (a dead or stale link, an encoder that gave no
+//! reading): the control loop then stops commanding thrust and reports it.
+
+pub mod hil;
 
 use crate::health::PlantFaults;
 use heli_sim::{HeliParams, Profile, Scenario, Simulator};
@@ -15,10 +19,63 @@ pub struct PlantMeasurement {
     pub rates: Option<[f64; 3]>,
 }
 
+/// Why the plant cannot be flown on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// No valid answer within the link timeout.
+    #[error("plant link dead: no answer for {waited_ms} ms (timeout {timeout_ms} ms)")]
+    Dead {
+        /// How long we waited, ms.
+        waited_ms: u64,
+        /// The timeout, ms.
+        timeout_ms: u64,
+    },
+    /// The plant answers, but with an old measurement (its clock stopped).
+    #[error("plant data stale: samples stuck at t = {stuck_at:.3} s for {waited_ms} ms")]
+    Stale {
+        /// The timestamp the samples are stuck at, s.
+        stuck_at: f64,
+        /// How long, ms.
+        waited_ms: u64,
+    },
+    /// An encoder gave no reading.
+    #[error("encoder dropout on {axis}")]
+    Dropout {
+        /// Axis name.
+        axis: &'static str,
+    },
+    /// An encoder reading stopped changing although the helicopter must be moving.
+    #[error(
+        "encoder frozen on {axis}: no count change for {seconds:.1} s at a {error:.2} rad error"
+    )]
+    Frozen {
+        /// Axis name.
+        axis: &'static str,
+        /// How long, s.
+        seconds: f64,
+        /// The tracking error that should have moved it, rad.
+        error: f64,
+    },
+    /// The transport failed (socket or serial error).
+    #[error("plant link I/O error: {0}")]
+    Io(String),
+}
+
+/// Axis names, in the order ε, θ, ψ.
+pub const AXES: [&str; 3] = ["elevation", "pitch", "travel"];
+
 /// A helicopter the autopilot can fly.
 pub trait Plant: Send {
     /// Hold the rotor force commands F_f, F_b (N) for `dt` seconds.
-    fn step(&mut self, front: f64, back: f64, dt: f64);
+    fn step(&mut self, front: f64, back: f64, dt: f64) -> Result<(), PlantError>;
+    /// Disarmed without a rest position: the plant is held still (not stepped); a linked
+    /// plant checks its link is alive. The in-process simulator has nothing to do.
+    fn hold(&mut self) -> Result<(), PlantError> {
+        Ok(())
+    }
+    /// Whether the vehicle is armed (a linked plant passes it on: a bridge outputs no thrust
+    /// while disarmed).
+    fn set_armed(&mut self, _armed: bool) {}
     /// Read the sensors.
     fn measure(&mut self) -> PlantMeasurement;
     /// Plant time, s.
@@ -61,11 +118,17 @@ impl SimPlant {
     pub fn simulator(&self) -> &Simulator {
         &self.sim
     }
+
+    /// Hold F_f, F_b (N) for `dt` s (the in-process simulator cannot fail).
+    pub fn step(&mut self, front: f64, back: f64, dt: f64) {
+        self.sim.step(front, back, dt);
+    }
 }
 
 impl Plant for SimPlant {
-    fn step(&mut self, front: f64, back: f64, dt: f64) {
-        self.sim.step(front, back, dt);
+    fn step(&mut self, front: f64, back: f64, dt: f64) -> Result<(), PlantError> {
+        SimPlant::step(self, front, back, dt);
+        Ok(())
     }
 
     fn measure(&mut self) -> PlantMeasurement {
