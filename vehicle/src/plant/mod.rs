@@ -4,6 +4,7 @@
 //! reading): the control loop then stops commanding thrust and reports it.
 
 pub mod hil;
+pub mod monitor;
 
 use crate::health::PlantFaults;
 use heli_sim::{HeliParams, Profile, Scenario, Simulator};
@@ -55,6 +56,14 @@ pub enum PlantError {
         seconds: f64,
         /// The tracking error that should have moved it, rad.
         error: f64,
+    },
+    /// The attitude cannot be held (e.g. a rotor lost its thrust).
+    #[error("tracking lost: {error:.2} rad elevation/pitch error for {seconds:.1} s")]
+    TrackingLost {
+        /// The larger of |e_ε|, |e_θ|, rad.
+        error: f64,
+        /// How long, s.
+        seconds: f64,
     },
     /// The transport failed (socket or serial error).
     #[error("plant link I/O error: {0}")]

@@ -25,6 +25,7 @@ use crate::mav::{Effect, Identity, Persistence, Snapshot, VehicleLink};
 use crate::params::file;
 use crate::pilot::Pilot;
 use crate::plant::hil::{DEFAULT_RETRY, HilConfig, HilPlant};
+use crate::plant::monitor::Monitor;
 use crate::plant::{Plant, PlantError, PlantMeasurement, SimPlant};
 use heli_protocol::dialect::MavSeverity;
 use heli_protocol::{Outbound, ids};
@@ -61,6 +62,7 @@ struct Flight {
     params_problem: Option<String>,
     /// The plant failed (latched): why, for the snapshot, SYS_STATUS and refusals.
     plant_fault: Option<String>,
+    plausibility: Option<Monitor>,
 }
 
 /// Build the plant, the pilot, the state machine and the link from `cfg`, then fly until
@@ -123,6 +125,7 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
     };
     fly(
         FlyParts {
+            monitor: matches!(cfg.plant, PlantChoice::Hil(_)).then(|| Monitor::new(profile.stops)),
             plant,
             hold_when_disarmed: profile.stops.is_none(),
             store: start.store,
@@ -147,6 +150,9 @@ pub struct FlyParts {
     pub plant: Box<dyn Plant>,
     /// Hold the plant still while disarmed (no rest position).
     pub hold_when_disarmed: bool,
+    /// Plausibility checks (frozen encoder, lost tracking) for a plant that can lie: the
+    /// HIL plant; `None` for the in-process simulator.
+    pub monitor: Option<Monitor>,
     /// Parameters to start with.
     pub store: crate::params::ParamStore,
     /// Where to save them.
@@ -212,6 +218,7 @@ pub async fn fly(
         health: Health::default(),
         params_problem: parts.params_problem,
         plant_fault: None,
+        plausibility: parts.monitor,
     };
     let mut pacer = Pacer::new(dt, speed);
     tokio::pin!(shutdown);
@@ -325,10 +332,24 @@ impl Flight {
             let out = self.pilot.tick(&m, dt);
             self.indices.add(&out, dt);
             self.last = out;
-            self.plant.step(out.front, out.back, dt)
+            if let Some(e) = self
+                .plausibility
+                .as_mut()
+                .and_then(|p| p.check(m.t, m.angles, out.errors, true))
+            {
+                self.plant_failed(e);
+            }
+            if self.armed {
+                self.plant.step(out.front, out.back, dt)
+            } else {
+                self.plant.step(0.0, 0.0, dt)
+            }
         } else {
             self.pilot.reset(&m);
             self.last = Output::default();
+            if let Some(p) = self.plausibility.as_mut() {
+                p.check(m.t, m.angles, [0.0; 3], false);
+            }
             if self.hold_when_disarmed {
                 self.plant.hold()
             } else {
@@ -433,6 +454,7 @@ mod tests {
         let parts = FlyParts {
             plant: Box::new(SimPlant::new("paper", 0).unwrap()),
             hold_when_disarmed: true,
+            monitor: None,
             store: crate::params::ParamStore::new(profile_gains(&profile)),
             persist: Some(params.clone()),
             persistence: Persistence::File,
