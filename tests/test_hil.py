@@ -114,8 +114,12 @@ def hb_for(speed):
 
 
 def no_gcs_failsafe(conn):
-    # At --speed max the vehicle's 5 s GCS timeout is a few wall milliseconds.
+    # At --speed max the vehicle's 5 s GCS timeout is a few wall milliseconds, and its
+    # streams (on the vehicle clock) would flood the ground station's socket buffer, where
+    # the events a test waits for would be lost: keep ATTITUDE, HEARTBEAT and the events.
     assert param_set(conn, "FS_GCS_ACTION", 0) is not None
+    for name in ("SR_DEBUG", "SR_ACTUATOR", "SR_ATT_TARGET"):
+        assert param_set(conn, name, 0) is not None
 
 
 def speed_factor(speed):
@@ -148,17 +152,18 @@ def test_mission_is_flown_through_the_simulator_process(hil, transport, speed):
     conn = connect(v)
     with heartbeats(conn, hb_for(speed)):
         no_gcs_failsafe(conn)
-        ack = upload(conn, [attitude_item(0, 6.0, 10.0, 30.0), attitude_item(1, 4.0, 5.0, 0.0)])
+        ack = upload(conn, [attitude_item(0, 3.0, 5.0, 0.0), attitude_item(1, 6.0, 10.0, 30.0)])
         assert ack is not None and ack.type == mav.MAV_MISSION_ACCEPTED, ack
         arm(conn)
         r = command(conn, mav.MAV_CMD_MISSION_START, 0, 0)
         assert r is not None and r.result == mav.MAV_RESULT_ACCEPTED, r
-        first = wait_msg(conn, "MISSION_ITEM_REACHED", timeout=30, cond=lambda m: m.seq == 0)
-        assert first is not None, v.output()
+        last = wait_msg(conn, "MISSION_ITEM_REACHED", timeout=30, cond=lambda m: m.seq == 1)
+        assert last is not None, v.output()
+        assert wait_text(conn, "mission complete", timeout=10) is not None, v.output()
+        # Completed: HOLD at the last item's target.
         att = wait_msg(conn, "ATTITUDE", timeout=5)
         assert abs(math.degrees(att.roll) - 10.0) < TRACK_ERROR_DEG, math.degrees(att.roll)
         assert abs(math.degrees(att.yaw) - 30.0) < TRACK_ERROR_DEG, math.degrees(att.yaw)
-        assert wait_text(conn, "mission complete", timeout=30) is not None, v.output()
         assert wait_mode(conn, HOLD, timeout=5, armed=True) is not None
 
 
