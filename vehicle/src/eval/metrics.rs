@@ -108,6 +108,45 @@ pub struct Metrics {
     pub stable: bool,
     /// Stable, and every error of the last second within the converged band.
     pub converged: bool,
+    /// The pitch went beyond the pitch bound at some moment (then the run is not `stable`,
+    /// even if it recovered).
+    #[serde(default)]
+    pub pitch_exceeded: bool,
+    /// Finite throughout, no fault, and every error of the last second within the stable band:
+    /// `stable` without the pitch bound.
+    #[serde(default)]
+    pub bounded_end: bool,
+}
+
+/// What became of a flown run, from its [`Metrics`] (the Monte Carlo classes; an infeasible
+/// draw is classified before flying and never gets one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Stable and every error of the last second within the converged band.
+    Converged,
+    /// Stable, an offset beyond the converged band left.
+    Offset,
+    /// The pitch left its bound for a while, but the run ended finite, fault-free and with
+    /// every error of the last second within the stable band.
+    EnvelopeRecovered,
+    /// Non-finite, a fault, or an error of the last second beyond the stable band.
+    Diverged,
+}
+
+impl Outcome {
+    /// The class of a run's metrics.
+    pub fn of(m: &Metrics) -> Self {
+        if m.converged {
+            Outcome::Converged
+        } else if m.stable {
+            Outcome::Offset
+        } else if m.pitch_exceeded && m.bounded_end {
+            Outcome::EnvelopeRecovered
+        } else {
+            Outcome::Diverged
+        }
+    }
 }
 
 /// Accumulates [`Metrics`] over a run (trapezoid-free rectangle rule at the control rate,
@@ -195,10 +234,9 @@ impl MetricsAccumulator {
     pub fn finish(&self) -> Metrics {
         let band = self.cfg.stable_band;
         let settled = self.last_unsettled < self.duration - 1e-9;
-        let stable = self.finite
-            && self.pitch_ok
-            && self.faults == 0
-            && self.last_second.iter().all(|&e| e <= band);
+        let bounded_end =
+            self.finite && self.faults == 0 && self.last_second.iter().all(|&e| e <= band);
+        let stable = bounded_end && self.pitch_ok;
         let nan_if_unstable = |v: f64| if self.finite { v } else { f64::NAN };
         Metrics {
             zeta_e: nan_if_unstable(self.zeta_e),
@@ -215,6 +253,8 @@ impl MetricsAccumulator {
                     .last_second
                     .iter()
                     .all(|&e| e <= self.cfg.converged_band),
+            pitch_exceeded: !self.pitch_ok,
+            bounded_end,
         }
     }
 }
@@ -308,6 +348,42 @@ mod tests {
             "0.2 rad of pitch error is bounded, not converged"
         );
         assert_eq!(r.settling_time, None);
+    }
+
+    /// Ten 0.01 s ticks of a 1 s run with these errors and pitch.
+    fn flown(errors: [f64; 3], pitch: f64) -> Metrics {
+        let mut m = MetricsAccumulator::new(MetricsConfig::default(), 0.1);
+        for i in 0..10 {
+            let s = TickSignals {
+                t: i as f64 * 0.01,
+                errors,
+                pitch: if i == 3 { pitch } else { 0.0 },
+                ..Default::default()
+            };
+            m.add(&s, 0.01);
+        }
+        m.finish()
+    }
+
+    #[test]
+    fn outcome_classes_separate_offset_recovery_and_divergence() {
+        assert_eq!(Outcome::of(&flown([0.001; 3], 0.0)), Outcome::Converged);
+        assert_eq!(Outcome::of(&flown([0.2, 0.0, 0.0], 0.0)), Outcome::Offset);
+        let excursion = flown([0.001; 3], 1.5);
+        assert!(!excursion.stable && excursion.pitch_exceeded);
+        assert_eq!(Outcome::of(&excursion), Outcome::EnvelopeRecovered);
+        assert_eq!(
+            Outcome::of(&flown([0.001, 0.0, 0.9], 0.0)),
+            Outcome::Diverged
+        );
+        assert_eq!(
+            Outcome::of(&flown([0.001, 0.0, 0.9], 1.5)),
+            Outcome::Diverged
+        );
+        assert_eq!(
+            Outcome::of(&flown([f64::NAN, 0.0, 0.0], 0.0)),
+            Outcome::Diverged
+        );
     }
 
     #[test]

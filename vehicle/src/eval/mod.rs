@@ -7,6 +7,7 @@ pub mod plot;
 pub mod run;
 pub mod series;
 pub mod table;
+pub mod trim;
 pub mod tune;
 
 pub use metrics::{Metrics, MetricsConfig};

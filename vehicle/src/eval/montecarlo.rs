@@ -17,9 +17,17 @@
 //!   magnitude uniform in [−A, A] rad/s² (A = `disturbance`, default 1 rad/s², the paper's
 //!   size); none when A = 0. They are added to the scenario's own disturbances.
 //! - a sensor-noise seed (matters for profiles with noise only).
+//!
+//! Every draw is classified before it is flown (`eval::trim`): a draw whose trim at a
+//! set-point needs v1 below a margin, rotor forces or control signals beyond 90 % of their
+//! limits, or a pitch beyond 90 % of the envelope, or whose rotors cannot lift it off the
+//! table it starts on, is **infeasible**: no controller can fly it, so it is not flown and not
+//! counted against any. Every feasible draw flown ends in one [`Outcome`]: converged, offset,
+//! envelope exceeded and recovered, or diverged.
 
-use super::metrics::Metrics;
-use super::run::{RunSpec, run};
+use super::metrics::{Metrics, Outcome};
+use super::run::{RunSpec, gains_for_profile, run};
+use super::trim::{Envelope, Infeasible, Margins, feasibility};
 use crate::control::registry::{self, Gains};
 use heli_sim::{Axis, Disturbance, DisturbanceKind, HeliParams, Profile, Scenario};
 use rand::{Rng, RngExt, SeedableRng};
@@ -80,13 +88,26 @@ pub struct Percentiles {
 pub struct Summary {
     /// Controller name.
     pub controller: String,
-    /// Runs flown.
+    /// Draws (feasible or not).
     pub runs: usize,
-    /// Runs that stayed stable.
-    pub stable: usize,
-    /// stable / runs.
+    /// Feasible draws: the runs flown.
+    pub feasible_runs: usize,
+    /// Feasible runs that stayed stable (converged or offset: the pitch never beyond its
+    /// bound, every error of the last second within the stable band).
+    pub stable_feasible: usize,
+    /// stable_feasible / feasible_runs (0 without feasible runs).
     pub stable_share: f64,
-    /// Runs whose ζ stayed finite (the percentiles are over these).
+    /// Feasible runs per [`Outcome`].
+    pub converged: usize,
+    /// See [`Outcome::Offset`].
+    pub offset: usize,
+    /// See [`Outcome::EnvelopeRecovered`].
+    pub envelope_recovered: usize,
+    /// See [`Outcome::Diverged`].
+    pub diverged: usize,
+    /// Infeasible draws (not flown; the same for every controller).
+    pub infeasible: usize,
+    /// Feasible runs whose ζ stayed finite (the percentiles are over these).
     pub finite: usize,
     /// ζ_e percentiles, rad²·s.
     pub zeta_e: Percentiles,
@@ -109,8 +130,49 @@ pub struct Report {
     pub scenario: String,
     /// Profile name.
     pub profile: String,
+    /// Infeasible draws, and how many fail each test (a draw may fail several).
+    pub infeasible: InfeasibleCounts,
     /// One summary per controller, in the order asked.
     pub controllers: Vec<Summary>,
+}
+
+/// Counts of infeasible draws, per reason ([`Infeasible`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct InfeasibleCounts {
+    /// Draws failing any test.
+    pub total: usize,
+    /// Trim v1 below the margin (net downward thrust needed, or nearly).
+    pub v1: usize,
+    /// Trim rotor forces or control signals beyond 90 % of their limits.
+    pub limits: usize,
+    /// Trim pitch beyond 90 % of the envelope.
+    pub pitch: usize,
+    /// Cannot lift off the table.
+    pub lift_off: usize,
+}
+
+impl InfeasibleCounts {
+    /// Count the reasons of every draw.
+    pub fn of(reasons: &[Infeasible]) -> Self {
+        let n = |f: fn(&Infeasible) -> bool| reasons.iter().filter(|r| f(r)).count();
+        Self {
+            total: n(Infeasible::any),
+            v1: n(|r| r.v1),
+            limits: n(|r| r.limits),
+            pitch: n(|r| r.pitch),
+            lift_off: n(|r| r.lift_off),
+        }
+    }
+}
+
+/// The flown study: per draw its feasibility, per controller and draw the metrics (`None` for
+/// an infeasible draw, which is not flown).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Flown {
+    /// Why each draw is infeasible (all false: feasible).
+    pub feasibility: Vec<Infeasible>,
+    /// `metrics[c][i]`: controller `c` on draw `i`.
+    pub metrics: Vec<Vec<Option<Metrics>>>,
 }
 
 /// Percentile `p` ∈ [0, 1] of ascending-sorted values by linear interpolation between
@@ -213,9 +275,27 @@ impl MonteCarlo {
         s
     }
 
-    /// Fly every draw with every controller; `metrics[c][i]` is controller `c` on draw `i`.
-    /// `progress` is called once per finished run.
-    pub fn fly(&self, progress: &(dyn Fn() + Sync)) -> anyhow::Result<Vec<Vec<Metrics>>> {
+    /// The flight envelope of this study's profile and autopilot.
+    pub fn envelope(&self) -> Envelope {
+        let g = gains_for_profile(&self.gains, &self.profile);
+        Envelope::of(&self.profile, g.autopilot.pitch_limit)
+    }
+
+    /// Whether draw `d` is feasible (its plant with the scenario's factors, its disturbances
+    /// added to the scenario's), with the default [`Margins`].
+    pub fn feasibility(&self, d: &Draw) -> Infeasible {
+        let scenario = self.scenario_for(d);
+        feasibility(
+            &scenario.plant_params(&d.params),
+            &scenario,
+            &self.envelope(),
+            &Margins::default(),
+        )
+    }
+
+    /// Classify every draw, then fly every feasible one with every controller. `progress` is
+    /// called once per run (flown or skipped as infeasible).
+    pub fn fly(&self, progress: &(dyn Fn() + Sync)) -> anyhow::Result<Flown> {
         self.validate()?;
         let d = self.scenario.duration;
         let draws: Vec<(Draw, Scenario)> = (0..self.runs as u64)
@@ -232,12 +312,17 @@ impl MonteCarlo {
                 (dr, s)
             })
             .collect();
+        let feasible: Vec<Infeasible> = draws.iter().map(|(d, _)| self.feasibility(d)).collect();
         let n = self.runs;
         // Controller-major flat index; an indexed parallel collect keeps this order.
-        let flat: Vec<Metrics> = (0..self.controllers.len() * n)
+        let flat: Vec<Option<Metrics>> = (0..self.controllers.len() * n)
             .into_par_iter()
             .map(|k| {
                 let (c, i) = (k / n, k % n);
+                if feasible[i].any() {
+                    progress();
+                    return Ok(None);
+                }
                 let (dr, scenario) = &draws[i];
                 let mut spec =
                     RunSpec::new(scenario, &self.profile, &self.controllers[c], &self.gains);
@@ -246,19 +331,22 @@ impl MonteCarlo {
                 let r = run(&spec)
                     .map_err(|e| e.context(format!("run {i} with {}", self.controllers[c])))?;
                 progress();
-                Ok(r.metrics)
+                Ok(Some(r.metrics))
             })
             .collect::<anyhow::Result<_>>()?;
-        Ok(flat.chunks(n).map(<[Metrics]>::to_vec).collect())
+        Ok(Flown {
+            feasibility: feasible,
+            metrics: flat.chunks(n).map(<[Option<Metrics>]>::to_vec).collect(),
+        })
     }
 
     /// Fly and summarise.
     pub fn run(&self, progress: &(dyn Fn() + Sync)) -> anyhow::Result<Report> {
-        let metrics = self.fly(progress)?;
+        let flown = self.fly(progress)?;
         let controllers = self
             .controllers
             .iter()
-            .zip(&metrics)
+            .zip(&flown.metrics)
             .map(|(name, ms)| summarise(name, ms))
             .collect();
         Ok(Report {
@@ -268,29 +356,39 @@ impl MonteCarlo {
             disturbance: self.disturbance,
             scenario: self.scenario.name.clone(),
             profile: self.profile.name.clone(),
+            infeasible: InfeasibleCounts::of(&flown.feasibility),
             controllers,
         })
     }
 }
 
-/// One controller's summary over its runs.
-pub fn summarise(controller: &str, ms: &[Metrics]) -> Summary {
-    let stable = ms.iter().filter(|m| m.stable).count();
+/// One controller's summary over its draws (`None`: infeasible, not flown).
+pub fn summarise(controller: &str, ms: &[Option<Metrics>]) -> Summary {
+    let flown: Vec<&Metrics> = ms.iter().flatten().collect();
+    let count = |o: Outcome| flown.iter().filter(|m| Outcome::of(m) == o).count();
+    let (converged, offset) = (count(Outcome::Converged), count(Outcome::Offset));
+    let stable_feasible = converged + offset;
     Summary {
         controller: controller.to_string(),
         runs: ms.len(),
-        stable,
-        stable_share: if ms.is_empty() {
+        feasible_runs: flown.len(),
+        stable_feasible,
+        stable_share: if flown.is_empty() {
             0.0
         } else {
-            stable as f64 / ms.len() as f64
+            stable_feasible as f64 / flown.len() as f64
         },
-        finite: ms
+        converged,
+        offset,
+        envelope_recovered: count(Outcome::EnvelopeRecovered),
+        diverged: count(Outcome::Diverged),
+        infeasible: ms.len() - flown.len(),
+        finite: flown
             .iter()
             .filter(|m| m.zeta_e.is_finite() && m.zeta_c.is_finite())
             .count(),
-        zeta_e: percentiles(ms.iter().map(|m| m.zeta_e)),
-        zeta_c: percentiles(ms.iter().map(|m| m.zeta_c)),
+        zeta_e: percentiles(flown.iter().map(|m| m.zeta_e)),
+        zeta_c: percentiles(flown.iter().map(|m| m.zeta_c)),
     }
 }
 
@@ -307,15 +405,37 @@ pub fn render(r: &Report) -> String {
         num(r.disturbance),
         r.seed
     );
+    let inf = &r.infeasible;
     out.push_str(&format!(
-        "  {:<10} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
-        "controller", "stable", "ζ_e p5", "ζ_e p50", "ζ_e p95", "ζ_c p5", "ζ_c p50", "ζ_c p95"
+        "  infeasible draws (not flown): {} of {} (trim v1 below margin {}, limits {}, pitch {}, lift-off {})\n",
+        inf.total, r.runs, inf.v1, inf.limits, inf.pitch, inf.lift_off
+    ));
+    out.push_str(&format!(
+        "  {:<10} {:>8} {:>8} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
+        "controller",
+        "feasible",
+        "stable",
+        "converged",
+        "offset",
+        "env.rec.",
+        "diverged",
+        "ζ_e p5",
+        "ζ_e p50",
+        "ζ_e p95",
+        "ζ_c p5",
+        "ζ_c p50",
+        "ζ_c p95"
     ));
     for s in &r.controllers {
         out.push_str(&format!(
-            "  {:<10} {:>7.1}% {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
+            "  {:<10} {:>8} {:>7.1}% {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
             s.controller,
+            s.feasible_runs,
             s.stable_share * 100.0,
+            s.converged,
+            s.offset,
+            s.envelope_recovered,
+            s.diverged,
             o(s.zeta_e.p5),
             o(s.zeta_e.p50),
             o(s.zeta_e.p95),
@@ -325,7 +445,7 @@ pub fn render(r: &Report) -> String {
         ));
     }
     out.push_str(
-        "  ζ_e rad²·s, ζ_c N²·s (eq. 31); percentiles over the runs whose ζ stayed finite.\n",
+        "  stable = converged + offset, as a share of the feasible runs; env.rec. = pitch beyond its bound, then recovered.\n  ζ_e rad²·s, ζ_c N²·s (eq. 31); percentiles over the feasible runs whose ζ stayed finite.\n",
     );
     out
 }
@@ -413,14 +533,44 @@ mod tests {
         let c = two.install(|| mc.fly(&|| {})).unwrap();
         assert_eq!(a, b);
         assert_eq!(b, c);
-        assert_eq!(a.len(), 2);
-        assert_eq!(a[0].len(), 6);
+        assert_eq!(a.metrics.len(), 2);
+        assert_eq!(a.metrics[0].len(), 6);
+        assert_eq!(a.feasibility.len(), 6);
         // Run i does not depend on how many runs there are.
         let fewer = study(3).fly(&|| {}).unwrap();
-        assert_eq!(fewer[0][..], a[0][..3]);
+        assert_eq!(fewer.metrics[0][..], a.metrics[0][..3]);
         let mut other = mc.clone();
         other.seed = 8;
         assert_ne!(other.fly(&|| {}).unwrap(), a);
+    }
+
+    #[test]
+    fn infeasible_draws_are_classified_and_not_flown() {
+        // ±60 % makes many plants need net downward thrust (G > 0).
+        let mut mc = study(40);
+        mc.spread = 0.6;
+        let flown = mc.fly(&|| {}).unwrap();
+        let infeasible = flown.feasibility.iter().filter(|r| r.any()).count();
+        assert!(infeasible > 0 && infeasible < 40, "{infeasible}");
+        for (i, why) in flown.feasibility.iter().enumerate() {
+            for c in &flown.metrics {
+                assert_eq!(c[i].is_none(), why.any(), "draw {i}");
+            }
+            let d = draw(
+                mc.seed,
+                i as u64,
+                mc.spread,
+                mc.disturbance,
+                &mc.nominal,
+                1.0,
+            );
+            if d.params.gravity_torque() > 0.0 {
+                assert!(why.v1, "draw {i} needs downward thrust");
+            }
+        }
+        let r = mc.run(&|| {}).unwrap();
+        assert_eq!(r.infeasible.total, infeasible);
+        assert_eq!(r.controllers[0].feasible_runs, 40 - infeasible);
     }
 
     #[test]
@@ -446,11 +596,29 @@ mod tests {
         assert_eq!(r.controllers.len(), 2);
         let s = &r.controllers[0];
         assert_eq!(s.runs, 4);
-        assert!(s.stable <= 4 && s.finite <= 4);
+        assert!(s.stable_feasible <= s.feasible_runs && s.finite <= s.feasible_runs);
+        assert_eq!(s.feasible_runs + s.infeasible, 4);
+        assert_eq!(
+            s.converged + s.offset + s.envelope_recovered + s.diverged,
+            s.feasible_runs
+        );
+        assert_eq!(s.infeasible, r.infeasible.total);
         let text = render(&r);
         assert!(text.contains("it2") && text.contains("t1"));
         let json = serde_json::to_string(&r).unwrap();
         let v: serde_json::Value = serde_json::from_str(&json).unwrap();
         assert_eq!(v["controllers"][0]["runs"], 4);
+        for key in [
+            "feasible_runs",
+            "stable_feasible",
+            "converged",
+            "offset",
+            "envelope_recovered",
+            "diverged",
+            "infeasible",
+        ] {
+            assert!(v["controllers"][0][key].is_u64(), "{key}");
+        }
+        assert!(v["infeasible"]["lift_off"].is_u64());
     }
 }

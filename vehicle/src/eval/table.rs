@@ -242,6 +242,8 @@ mod tests {
                     faults: 0,
                     stable: zeta_e.is_finite(),
                     converged: zeta_e.is_finite(),
+                    pitch_exceeded: false,
+                    bounded_end: zeta_e.is_finite(),
                 },
                 samples: Vec::new(),
             },

@@ -1,0 +1,262 @@
+//! Is a plant flyable at all? The steady-state trim of eqs (1a)–(1c) at a set-point, and the
+//! feasibility test the Monte Carlo study applies to every draw before flying it, so that
+//! physically impossible plants are not counted against any controller.
+//!
+//! At rest at elevation ε with persistent acceleration disturbances d = (d_ε, d_θ, d_ψ),
+//! eqs (1a)–(1c) with the virtual inputs of eq. (2) give
+//! v1 = −(G cos ε + J_ε d_ε) / L_a, v2 = −J_ψ d_ψ / L_a, u2 = −J_θ d_θ / L_h, the pitch
+//! θ = atan(v2 / (v1 cos ε)) (eq. 6 with S = sgn v1 of eq. 5), u1 = v1 / cos θ and the rotor
+//! forces F_f = (u1 + u2) / 2, F_b = (u1 − u2) / 2.
+
+use heli_sim::{DisturbanceKind, HeliParams, Profile, Scenario};
+use serde::Serialize;
+
+/// The steady state holding a set-point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trim {
+    /// v1 = cos θ u1, N (eq. 2a).
+    pub v1: f64,
+    /// v2 = cos ε sin θ u1, N (eq. 2b).
+    pub v2: f64,
+    /// u2 = F_f − F_b, N.
+    pub u2: f64,
+    /// Pitch, rad.
+    pub pitch: f64,
+    /// Front and back rotor forces, N.
+    pub rotors: (f64, f64),
+}
+
+/// The trim of plant `p` at elevation `elevation` against persistent disturbances `d`
+/// (rad/s² on ε, θ, ψ). See the module doc for the equations.
+pub fn trim(p: &HeliParams, elevation: f64, d: [f64; 3]) -> Trim {
+    let cos_eps = elevation.cos();
+    let v1 = -(p.gravity_torque() * cos_eps + p.j_elevation * d[0]) / p.l_a;
+    let v2 = -p.j_travel * d[2] / p.l_a;
+    let u2 = -p.j_pitch * d[1] / p.l_h;
+    let den = v1 * cos_eps;
+    let pitch = if den.abs() > 0.0 {
+        (v2 / den).atan()
+    } else {
+        std::f64::consts::FRAC_PI_2.copysign(v2)
+    };
+    let u1 = v1 / pitch.cos();
+    Trim {
+        v1,
+        v2,
+        u2,
+        pitch,
+        rotors: ((u1 + u2) / 2.0, (u1 - u2) / 2.0),
+    }
+}
+
+/// The margins a draw must keep to be called feasible.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Margins {
+    /// Smallest trim v1, N: below it the plant needs (nearly) net downward thrust, which no
+    /// decoupled controller's eq. 6 guard can fly (docs/control.md §3).
+    pub v1_min: f64,
+    /// Share of each limit (rotor forces, the autopilot's ±signal limit on v1, v2, u2) the trim
+    /// may use.
+    pub limit_share: f64,
+    /// Share of the pitch envelope (the nearer pitch stop, or the autopilot's pitch command
+    /// limit without stops) the trim pitch may use.
+    pub pitch_share: f64,
+}
+
+impl Default for Margins {
+    fn default() -> Self {
+        Self {
+            v1_min: 0.5,
+            limit_share: 0.9,
+            pitch_share: 0.9,
+        }
+    }
+}
+
+/// Why a draw is infeasible; several may hold at once.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Infeasible {
+    /// A set-point's trim v1 is below [`Margins::v1_min`].
+    pub v1: bool,
+    /// A trim rotor force, or v1, v2, u2, beyond its share of the limit.
+    pub limits: bool,
+    /// A trim pitch beyond its share of the pitch envelope.
+    pub pitch: bool,
+    /// The rotors cannot lift the helicopter off the table it starts on.
+    pub lift_off: bool,
+}
+
+impl Infeasible {
+    /// Whether any reason holds.
+    pub fn any(&self) -> bool {
+        self.v1 || self.limits || self.pitch || self.lift_off
+    }
+}
+
+/// What the feasibility test needs of the flight besides the plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Envelope {
+    /// Rotor force limits, N.
+    pub thrust: (f64, f64),
+    /// The autopilot's ±limit on v1, v2, u2, N.
+    pub signal_limit: f64,
+    /// Largest |pitch|: the nearer stop, else the autopilot's pitch command limit, rad.
+    pub pitch: f64,
+    /// Elevation of the table the helicopter starts on, if it starts on one, rad.
+    pub table: Option<f64>,
+}
+
+impl Envelope {
+    /// The envelope of `profile` with the autopilot's pitch command limit `pitch_limit`
+    /// (used only without pitch stops).
+    pub fn of(profile: &Profile, pitch_limit: f64) -> Self {
+        let stops = profile.stops.as_ref();
+        Self {
+            thrust: (profile.rotors.thrust_min, profile.rotors.thrust_max),
+            signal_limit: profile.control_limit,
+            pitch: stops.map_or(pitch_limit, |s| (-s.pitch_min).min(s.pitch_max)),
+            table: stops
+                .filter(|s| profile.initial[0] <= s.elevation_min + 1e-9)
+                .map(|s| s.elevation_min),
+        }
+    }
+}
+
+/// The scenario's persistent acceleration disturbances (no end time), summed per axis.
+pub fn persistent_disturbance(scenario: &Scenario) -> [f64; 3] {
+    let mut d = [0.0; 3];
+    for x in &scenario.disturbances {
+        if let DisturbanceKind::Acceleration {
+            magnitude,
+            duration: None,
+        } = x.kind
+        {
+            d[x.axis.index()] += magnitude;
+        }
+    }
+    d
+}
+
+/// Classify plant `p` flying `scenario` in `envelope`: trim at every set-point of the scenario,
+/// with and without its persistent disturbances (they start part-way through the run), and,
+/// where the helicopter starts on a table, lift-off from it within the limits.
+pub fn feasibility(p: &HeliParams, scenario: &Scenario, env: &Envelope, m: &Margins) -> Infeasible {
+    let d = persistent_disturbance(scenario);
+    let within = |v: f64, lo: f64, hi: f64| {
+        let lo = if lo.is_finite() {
+            lo * m.limit_share
+        } else {
+            lo
+        };
+        let hi = if hi.is_finite() {
+            hi * m.limit_share
+        } else {
+            hi
+        };
+        v >= lo && v <= hi
+    };
+    let sig = env.signal_limit;
+    let mut why = Infeasible::default();
+    for step in &scenario.steps {
+        for dist in [d, [0.0; 3]] {
+            let t = trim(p, step.elevation, dist);
+            why.v1 |= t.v1.is_nan() || t.v1 < m.v1_min;
+            let forces_ok = within(t.rotors.0, env.thrust.0, env.thrust.1)
+                && within(t.rotors.1, env.thrust.0, env.thrust.1);
+            let signals_ok = [t.v1, t.v2, t.u2].iter().all(|&v| within(v, -sig, sig));
+            why.limits |= !(forces_ok && signals_ok);
+            why.pitch |= t.pitch.is_nan() || t.pitch.abs() > m.pitch_share * env.pitch;
+        }
+    }
+    if let Some(table) = env.table {
+        // Level on the table the rotors must beat gravity (and a disturbance pushing down).
+        let most = (2.0 * env.thrust.1).min(sig) * m.limit_share;
+        for dist in [d, [0.0; 3]] {
+            let need = trim(p, table, dist).v1;
+            why.lift_off |= need.is_nan() || need > most;
+        }
+    }
+    why
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn nominal() -> Scenario {
+        Scenario::builtin("nominal").unwrap()
+    }
+
+    fn paper() -> Envelope {
+        Envelope::of(&Profile::builtin("paper").unwrap(), 1.2)
+    }
+
+    fn rig() -> Envelope {
+        Envelope::of(&Profile::builtin("rig").unwrap(), 1.2)
+    }
+
+    #[test]
+    fn trim_holds_the_plant_still() {
+        let p = HeliParams::default();
+        let d = [0.3, -0.2, 0.5];
+        let t = trim(&p, 0.3, d);
+        let x = [0.3, t.pitch, 0.0, 0.0, 0.0, 0.0];
+        let u = heli_sim::Inputs {
+            front: t.rotors.0,
+            back: t.rotors.1,
+            accel_disturbance: d,
+        };
+        let dx = heli_sim::model::derivative(&p, &x, &u);
+        for a in &dx[3..] {
+            assert!(a.abs() < 1e-12, "{dx:?}");
+        }
+    }
+
+    #[test]
+    fn nominal_plant_is_feasible_under_both_profiles() {
+        let p = HeliParams::default();
+        let m = Margins::default();
+        assert!(!feasibility(&p, &nominal(), &paper(), &m).any());
+        let rig = rig();
+        assert_eq!(rig.table, Some(-0.48));
+        assert!(!feasibility(&p, &nominal(), &rig, &m).any());
+    }
+
+    #[test]
+    fn a_plant_with_positive_gravity_torque_needs_downward_thrust_and_is_infeasible() {
+        // Body heavier than the counterweight: G > 0, so hovering needs v1 < 0.
+        let p = HeliParams {
+            m_h: 2.2,
+            ..HeliParams::default()
+        };
+        assert!(p.gravity_torque() > 0.0);
+        let why = feasibility(&p, &nominal(), &paper(), &Margins::default());
+        assert!(why.v1 && why.any(), "{why:?}");
+    }
+
+    #[test]
+    fn a_rig_draw_too_heavy_to_lift_off_is_infeasible() {
+        let p = HeliParams::default().scaled(2.0, 2.0);
+        let why = feasibility(&p, &nominal(), &rig(), &Margins::default());
+        assert!(why.lift_off, "{why:?}");
+        // The same plant under `paper` (unlimited rotors, ±20 signals) is flyable.
+        assert!(!feasibility(&p, &nominal(), &paper(), &Margins::default()).any());
+    }
+
+    #[test]
+    fn a_travel_disturbance_needing_pitch_beyond_the_stops_is_infeasible() {
+        // Holding travel against 1.6 rad/s² at ε = 0.3 needs θ = atan(2.51 N / 4.03 N) =
+        // 0.56 rad, beyond 0.9 of the rig's 0.56 rad stops.
+        let mut s = nominal();
+        s.disturbances.push(heli_sim::Disturbance {
+            t: 2.0,
+            axis: heli_sim::Axis::Travel,
+            kind: DisturbanceKind::Acceleration {
+                magnitude: 1.6,
+                duration: None,
+            },
+        });
+        let why = feasibility(&HeliParams::default(), &s, &rig(), &Margins::default());
+        assert!(why.pitch && !why.v1, "{why:?}");
+    }
+}
