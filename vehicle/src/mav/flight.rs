@@ -259,6 +259,38 @@ impl VehicleLink {
         self.streams.trigger(id::MISSION_CURRENT, self.now);
     }
 
+    /// The envelope shrank (ENV_ELEV_MIN/MAX, ENV_TRAV_MAX): an active target outside it is
+    /// moved to the nearest point inside, and the operator told. LAND's own target
+    /// (LAND_ELEV) is left alone: landing must reach the table.
+    pub(super) fn keep_target_in_envelope(&mut self) {
+        if !self.armed() || self.flight.mode == FlightMode::Land {
+            return;
+        }
+        let (e, t) = self.flight.target;
+        let (ce, ct) = self.inside_envelope(e, t);
+        if (ce, ct) != (e, t) {
+            self.tell(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                &format!(
+                    "target moved into the new envelope: {:.1} / {:.0} deg",
+                    ce.to_degrees(),
+                    ct.to_degrees()
+                ),
+            );
+            self.set_target(ce, ct);
+        }
+    }
+
+    /// The nearest point of the setpoint envelope.
+    fn inside_envelope(&self, elevation: f64, travel: f64) -> (f64, f64) {
+        let s = self.params.settings();
+        let lo = s.elevation_min.min(s.elevation_max);
+        (
+            elevation.clamp(lo, s.elevation_max),
+            travel.clamp(-s.travel_max.abs(), s.travel_max.abs()),
+        )
+    }
+
     pub(super) fn set_target(&mut self, elevation: f64, travel: f64) {
         self.flight.target = (elevation, travel);
         self.effects.push(Effect::SetTarget { elevation, travel });
@@ -349,7 +381,11 @@ impl VehicleLink {
     pub(super) fn run_events(&mut self, events: Vec<RunEvent>, snap: &Snapshot) {
         for e in events {
             match e {
-                RunEvent::Target { elevation, travel } => self.set_target(elevation, travel),
+                RunEvent::Target { elevation, travel } => {
+                    // Items were checked on upload; the envelope may have shrunk since.
+                    let (e, t) = self.inside_envelope(elevation, travel);
+                    self.set_target(e, t);
+                }
                 RunEvent::Current(_) => self.streams.trigger(id::MISSION_CURRENT, self.now),
                 RunEvent::Reached(seq) => {
                     self.send_all(vec![MavMessage::MISSION_ITEM_REACHED(

@@ -445,3 +445,29 @@ fn mission_requests_with_an_undefined_mission_type_get_a_mission_ack() {
     }
     assert_eq!(h.v.missions().items().len(), 1, "the mission is kept");
 }
+
+#[test]
+fn envelope_change_leaves_no_active_target_outside_it() {
+    let mut h = H::new();
+    h.arm();
+    h.mode(FlightMode::Track);
+    h.send(MavMessage::SET_ATTITUDE_TARGET(setpoint(30.0, 0.0)));
+    assert!((h.v.target().0 - 30f64.to_radians()).abs() < 1e-6);
+    let out = h.send(param_set("ENV_ELEV_MAX", 20.0));
+    assert!(
+        (h.v.target().0 - 20f64.to_radians()).abs() < 1e-6,
+        "target {:?} left outside the new envelope",
+        h.v.target()
+    );
+    assert!(texts(&out).iter().any(|t| t.contains("envelope")));
+    // Travel too, and a mission item uploaded before the envelope shrank is flown inside it.
+    h.mode(FlightMode::Hold);
+    upload(&mut h, &[item(0, 5.0, 10.0, 700.0)]);
+    h.send(param_set("ENV_TRAV_MAX", 360.0));
+    assert_eq!(h.mode(FlightMode::Mission), MavResult::MAV_RESULT_ACCEPTED);
+    assert!(
+        h.v.target().1 <= 360f64.to_radians() + 1e-9,
+        "{:?}",
+        h.v.target()
+    );
+}

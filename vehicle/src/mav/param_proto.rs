@@ -142,9 +142,13 @@ impl VehicleLink {
             Change::Controller => self
                 .effects
                 .push(Effect::SetController(self.params.controller())),
-            Change::Setting(_) => {
+            Change::Setting(s) => {
                 let rates = self.params.settings().rates;
                 self.streams.set_defaults(&rates, self.now);
+                use crate::params::table::Setting::*;
+                if matches!(s, EnvElevMin | EnvElevMax | EnvTravelMax) {
+                    self.keep_target_in_envelope();
+                }
             }
         }
     }

@@ -43,10 +43,11 @@ pub fn load_params(
     let mut notes = Vec::new();
     let mut persist = path.map(Path::to_path_buf);
     if let Some(p) = path {
-        match file::load(p) {
+        match file::load_report(p) {
             Ok(None) => {}
-            Ok(Some(values)) => {
-                for problem in store.apply_map(&values) {
+            Ok(Some(loaded)) => {
+                let problems = loaded.problems.into_iter();
+                for problem in problems.chain(store.apply_map(&loaded.values)) {
                     notes.push(format!("params file: {problem}"));
                 }
             }
