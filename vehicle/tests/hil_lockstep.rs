@@ -207,3 +207,53 @@ fn stale_dropped_and_lossy_links_are_told_apart() {
     assert!(hil.stats().resends > 10, "{:?}", hil.stats());
     assert!((hil.time() - 1.0).abs() < 1e-9);
 }
+
+#[test]
+fn a_plant_sending_malformed_samples_is_refused_by_name() {
+    use heli_protocol::MavMessage;
+    use heli_protocol::hil::{HilCommand, HilSample};
+    // A fake bridge: a good first sample, then WHEEL_DISTANCE with a count of 4.
+    let mut port = HilPort::open(&"udpin:127.0.0.1:0".parse().unwrap(), 1, 25).unwrap();
+    let addr = port.local_addr().unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    let fake = std::thread::spawn(move || {
+        for _ in 0..2000 {
+            if s2.load(Ordering::Relaxed) {
+                break;
+            }
+            for r in port.recv(Duration::from_millis(20)).unwrap() {
+                let Some(Ok(cmd)) = HilCommand::from_message(&r.message) else {
+                    continue;
+                };
+                let mut m = HilSample {
+                    time_usec: cmd.time_usec,
+                    position: [0.0; 3],
+                    rates: None,
+                }
+                .to_message();
+                if cmd.time_usec > 0
+                    && let MavMessage::WHEEL_DISTANCE(d) = &mut m
+                {
+                    d.count = 4;
+                }
+                port.send(m, r.from).unwrap();
+            }
+        }
+    });
+    let mut hil = HilPlant::connect(HilConfig {
+        endpoint: format!("udpout:{addr}").parse().unwrap(),
+        encoders: heli_protocol::hil::Encoders::exact(),
+        timeout: Duration::from_millis(200),
+        retry: Duration::from_millis(20),
+        system_id: 1,
+    })
+    .unwrap();
+    let e = hil.step(0.0, 0.0, DT).unwrap_err();
+    assert!(
+        matches!(&e, PlantError::Invalid(why) if why.contains("count 4")),
+        "{e}"
+    );
+    stop.store(true, Ordering::Relaxed);
+    fake.join().unwrap();
+}

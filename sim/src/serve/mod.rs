@@ -70,6 +70,7 @@ pub struct Server {
     rng: ChaCha8Rng,
     steps: u64,
     notes: Vec<String>,
+    warned_free_run: bool,
 }
 
 /// The encoders a plant under `profile` reports on the wire: the profile's counts per
@@ -107,6 +108,7 @@ impl Server {
             rng: ChaCha8Rng::seed_from_u64(opts.seed ^ 0x5EED_FA17),
             steps: 0,
             notes: Vec::new(),
+            warned_free_run: false,
         };
         s.apply_due();
         s.last = s.sample();
@@ -189,8 +191,13 @@ impl Server {
 
     fn command(&mut self, cmd: &HilCommand) -> Option<Reply> {
         if !cmd.lockstep {
-            self.notes
-                .push("free-running HIL_ACTUATOR_CONTROLS (no lockstep flag) ignored".into());
+            if !self.warned_free_run {
+                self.warned_free_run = true;
+                self.notes.push(
+                    "HIL_ACTUATOR_CONTROLS without the lockstep flag ignored (only lockstep is served)"
+                        .into(),
+                );
+            }
             return None;
         }
         if cmd.time_usec < self.now_us {
@@ -436,6 +443,18 @@ mod tests {
         assert!(s.handle(&cmd(10_000, 0.0)).is_empty());
         assert!(s.handle(&cmd(2_000_000 + 2_000_000, 0.0)).is_empty());
         assert!(!s.take_notes().is_empty());
+        // Free-running commands are not served, and said so once.
+        let free = HilCommand {
+            time_usec: 2_010_000,
+            front: 0.0,
+            back: 0.0,
+            armed: true,
+            lockstep: false,
+        }
+        .to_message();
+        assert!(s.handle(&free).is_empty() && s.handle(&free).is_empty());
+        assert_eq!(s.take_notes().len(), 1);
+        assert_eq!(s.steps(), 200);
     }
 
     #[test]

@@ -9,6 +9,8 @@
 //! answers a repeat without stepping again). Failure is stated in time:
 //! - no answer at all for [`HilConfig::timeout`] of wall time → [`PlantError::Dead`];
 //! - answers whose timestamp does not advance for that long → [`PlantError::Stale`];
+//! - only malformed samples (a bad `count`, infinite values) for that long →
+//!   [`PlantError::Invalid`], naming the last problem;
 //! - an axis without a reading (NaN) → [`PlantError::Dropout`] at once.
 //!
 //! Every failure is latched: a plant that failed once is not flown again in this run (restart
@@ -123,16 +125,18 @@ impl HilPlant {
         let deadline = start + timeout;
         let mut next_send = start;
         let mut stuck_at: Option<u64> = None;
+        let mut invalid: Option<String> = None;
         loop {
             let now = Instant::now();
             if now >= deadline {
                 let waited_ms = now.duration_since(start).as_millis() as u64;
-                return Err(match stuck_at {
-                    Some(t) => PlantError::Stale {
+                return Err(match (stuck_at, invalid) {
+                    (Some(t), _) => PlantError::Stale {
                         stuck_at: from_usec(t),
                         waited_ms,
                     },
-                    None => PlantError::Dead {
+                    (None, Some(why)) => PlantError::Invalid(why),
+                    (None, None) => PlantError::Dead {
                         waited_ms,
                         timeout_ms: timeout.as_millis() as u64,
                     },
@@ -150,6 +154,7 @@ impl HilPlant {
                 match HilSample::from_message(&r.message) {
                     Some(Ok(s)) if s.time_usec == cmd.time_usec => return Ok(s),
                     Some(Ok(s)) if s.time_usec < cmd.time_usec => stuck_at = Some(s.time_usec),
+                    Some(Err(e)) => invalid = Some(e.to_string()),
                     _ => {}
                 }
             }

@@ -65,6 +65,9 @@ pub enum PlantError {
         /// How long, s.
         seconds: f64,
     },
+    /// The plant answers only with samples that break the wire contract.
+    #[error("plant sends invalid samples: {0}")]
+    Invalid(String),
     /// The transport failed (socket or serial error).
     #[error("plant link I/O error: {0}")]
     Io(String),
