@@ -154,17 +154,29 @@ impl Simulator {
         // sin/cos of ε and θ, carried from sub-step to sub-step by the integrator (libm once
         // per step, and again only after a displacement or a stop moved an angle).
         let mut trig = Trig::of(&self.state);
+        // The acceleration disturbances are piecewise constant: summed again only when a
+        // sub-step reaches one's start or end (same values as summing every sub-step).
+        let mut accel = [0.0; 3];
+        let mut accel_until = f64::NEG_INFINITY;
+        let pending = self
+            .disturbances
+            .iter()
+            .any(|s| !s.applied && matches!(s.d.kind, DisturbanceKind::Displacement { .. }));
         for i in 0..n {
             // Start time of this sub-step, computed from t0 so rounding does not accumulate.
             let tk = t0 + i as f64 * h;
-            if self.apply_displacements(tk) {
+            if pending && self.apply_displacements(tk) {
                 trig = Trig::of(&self.state);
+            }
+            if tk >= accel_until {
+                accel = self.disturbance_accel(tk);
+                accel_until = self.next_accel_change(tk);
             }
             let (front, back) = self.advance_rotors(command, lag);
             let u = Inputs {
                 front,
                 back,
-                accel_disturbance: self.disturbance_accel(tk),
+                accel_disturbance: accel,
             };
             (self.state, trig) = self.model.rk4_step_trig(&self.state, &trig, &u, h);
             if self.enforce_stops() {
@@ -344,6 +356,24 @@ impl Simulator {
             }
         }
         acc
+    }
+
+    /// The first time after `tk` at which [`Simulator::disturbance_accel`] can change (an
+    /// acceleration disturbance starts or ends, with the same tolerance); ∞ if none.
+    fn next_accel_change(&self, tk: f64) -> f64 {
+        let mut next = f64::INFINITY;
+        for s in &self.disturbances {
+            if let DisturbanceKind::Acceleration { duration, .. } = s.d.kind {
+                let start = s.d.t - TIME_EPS;
+                let end = duration.map_or(f64::INFINITY, |d| s.d.t + d - TIME_EPS);
+                for edge in [start, end] {
+                    if edge > tk && edge < next {
+                        next = edge;
+                    }
+                }
+            }
+        }
+        next
     }
 
     /// Inelastic stops: clamp the angle and zero the rate into the stop; whether an angle
