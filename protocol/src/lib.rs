@@ -20,6 +20,9 @@
 //! - [`signing`]: the signing key, signature verification with replay protection, and the
 //!   admission rule for unsigned frames.
 //! - [`tlog`]: `.tlog` records with signatures stripped.
+//! - [`ftp`]: the MAVLink FTP payload codec (opcodes, NAK codes, header) and its CRC-32.
+//! - [`metadata`]: the component-metadata JSON schema (general and parameter files) that
+//!   the vehicle serves and ground stations read.
 
 pub mod angles;
 pub mod command;
@@ -27,12 +30,14 @@ pub mod encode;
 pub mod endpoint;
 pub mod enum_repair;
 pub mod frame;
+pub mod ftp;
 pub mod hil;
 #[cfg(feature = "io")]
 pub mod hil_io;
 pub mod ids;
 pub mod mission_item;
 pub mod mission_raw;
+pub mod metadata;
 pub mod mode;
 pub mod param_id;
 pub mod signing;
