@@ -365,7 +365,9 @@ mod tests {
         let p = m.encode();
         assert_eq!(
             &p[..14],
-            &[0x02, 0x01, 3, 15, 2, 4, 1, 0, 0x0D, 0x0C, 0x0B, 0x0A, 0xAA, 0xBB]
+            &[
+                0x02, 0x01, 3, 15, 2, 4, 1, 0, 0x0D, 0x0C, 0x0B, 0x0A, 0xAA, 0xBB
+            ]
         );
         assert!(p[14..].iter().all(|b| *b == 0));
         assert_eq!(FtpMessage::decode(&p), Ok(m));

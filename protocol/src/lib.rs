@@ -35,9 +35,9 @@ pub mod hil;
 #[cfg(feature = "io")]
 pub mod hil_io;
 pub mod ids;
+pub mod metadata;
 pub mod mission_item;
 pub mod mission_raw;
-pub mod metadata;
 pub mod mode;
 pub mod param_id;
 pub mod signing;

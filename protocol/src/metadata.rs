@@ -199,7 +199,15 @@ mod tests {
         let mut p = real(0.0, 5.0);
         p.decimal_places = Some(0);
         let j = serde_json::to_value(&p).expect("serializes");
-        for key in ["name", "type", "shortDesc", "units", "default", "min", "max"] {
+        for key in [
+            "name",
+            "type",
+            "shortDesc",
+            "units",
+            "default",
+            "min",
+            "max",
+        ] {
             assert!(j.get(key).is_some(), "{key} missing in {j}");
         }
         assert_eq!(j["decimalPlaces"], 0);

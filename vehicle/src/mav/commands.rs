@@ -336,6 +336,8 @@ impl VehicleLink {
         match msg {
             telemetry::AUTOPILOT_VERSION => vec![telemetry::autopilot_version(&self.id)],
             telemetry::PROTOCOL_VERSION => vec![telemetry::protocol_version()],
+            super::ftp::COMPONENT_METADATA => vec![self.component_metadata()],
+            super::ftp::COMPONENT_INFORMATION => vec![self.component_information()],
             telemetry::AVAILABLE_MODES => {
                 let index = as_u16(p2).unwrap_or(0);
                 telemetry::available_modes(index)

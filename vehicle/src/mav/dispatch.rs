@@ -236,6 +236,7 @@ impl VehicleLink {
                 self.send_all(cur);
             }
             MavMessage::SETUP_SIGNING(s) => self.setup_signing(s.secret_key),
+            MavMessage::FILE_TRANSFER_PROTOCOL(m) => self.ftp_request(from, m),
             _ => {}
         }
     }

@@ -7,6 +7,7 @@
 //! - [`flight`]: modes, arming, LAND, the GCS-loss failsafe, setpoints.
 //! - [`commands`]: COMMAND_LONG/INT with de-duplicated retries and exactly one ACK each.
 //! - [`param_proto`]: the parameter protocol over [`crate::params`].
+//! - [`ftp`]: the read-only MAVLink FTP server (param.pck, component metadata).
 //! - [`mission`]: the mission protocol and the mission runner.
 //! - [`streams`] and [`telemetry`]: what is sent periodically, on the vehicle clock.
 //! - [`text`] sends STATUSTEXT.
@@ -14,6 +15,7 @@
 pub mod commands;
 pub mod dispatch;
 pub mod flight;
+pub mod ftp;
 pub mod mission;
 pub mod param_proto;
 pub mod streams;
@@ -114,6 +116,7 @@ pub enum Persistence {
 pub struct VehicleLink {
     id: Identity,
     params: ParamStore,
+    ftp: ftp::FtpServer,
     flight: flight::Flight,
     streams: streams::Streams,
     commands: commands::CommandCache,
@@ -138,6 +141,7 @@ impl VehicleLink {
         let rates = params.settings().rates;
         Self {
             id,
+            ftp: ftp::FtpServer::new(&params),
             params,
             flight: flight::Flight::new(now),
             streams: streams::Streams::new(&rates, now),

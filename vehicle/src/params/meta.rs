@@ -110,7 +110,11 @@ mod tests {
             assert_eq!(p.name, def.name);
             assert_eq!((p.min, p.max), (Some(def.min), Some(def.max)));
             let d = p.default.expect("default");
-            assert!(p.accepts(d), "{}: default {d} outside its own range", p.name);
+            assert!(
+                p.accepts(d),
+                "{}: default {d} outside its own range",
+                p.name
+            );
             assert_eq!(Some(d), store.value(i));
         }
         let fs = m

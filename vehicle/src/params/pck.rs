@@ -104,7 +104,9 @@ mod tests {
             let mut name = last[..common].to_vec();
             name.extend_from_slice(&data[i + 2..i + 2 + name_len]);
             i += 2 + name_len;
-            let f = |at: usize| f32::from_le_bytes([data[at], data[at + 1], data[at + 2], data[at + 3]]);
+            let f = |at: usize| {
+                f32::from_le_bytes([data[at], data[at + 1], data[at + 2], data[at + 3]])
+            };
             let v = f(i);
             i += 4;
             let d = if has_default {
