@@ -14,6 +14,7 @@ import zlib
 
 from conftest import gcs, wait_heartbeat
 from test_gcs_fleet import mavproxy_ready  # noqa: F401
+from test_params import list_all
 from vehicle_util import command, wait_msg
 
 OP_TERMINATE, OP_LIST, OP_OPEN_RO, OP_READ, OP_CREATE, OP_BURST = 1, 3, 4, 5, 6, 15
@@ -93,20 +94,11 @@ def request_unknown(conn, msg_id, length):
     return unknown_payload(m, length)
 
 
-def all_param_values(conn, timeout=20.0):
-    """Every PARAM_VALUE after PARAM_REQUEST_LIST, by name."""
-    with conn.heli_lock:
-        conn.mav.param_request_list_send(1, 1)
-    values, count = {}, None
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and (count is None or len(values) < count):
-        m = wait_msg(conn, "PARAM_VALUE", timeout=max(0.1, deadline - time.monotonic()))
-        if m is None:
-            break
-        count = m.param_count
-        values[m.param_id] = m.param_value
-    assert count is not None and len(values) == count, f"{len(values)} of {count}"
-    return values
+def all_param_values(conn):
+    """Every PARAM_VALUE after PARAM_REQUEST_LIST, by name, in index order."""
+    count, got = list_all(conn, timeout=20.0)
+    assert count is not None and sorted(got) == list(range(count)), f"{len(got)} of {count}"
+    return {got[i].param_id: got[i].param_value for i in range(count)}
 
 
 def test_mavproxy_param_ftp_matches_param_value(vehicle, mavproxy_ready, tmp_path):  # noqa: F811
