@@ -1,0 +1,5 @@
+//! libFuzzer target `mission_file`: see `heli_fuzz_harness::mission_file` for the input format and the
+//! invariants checked.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| heli_fuzz_harness::mission_file(data));

@@ -1,0 +1,5 @@
+//! libFuzzer target `params_file`: see `heli_fuzz_harness::params_file` for the input format and the
+//! invariants checked.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| heli_fuzz_harness::params_file(data));
