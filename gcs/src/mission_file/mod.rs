@@ -83,8 +83,10 @@ pub enum MissionFileError {
 
 /// Why an item does not map to a step.
 pub fn check_step(step: &Step) -> Result<(), (&'static str, String)> {
+    // Items carry f32: a hold must stay above 0 as the float that is sent (1e-300 s would
+    // go out as 0 s, which the vehicle refuses), not only as the number in the file.
     let time_ok = |v: f64, zero_ok: bool| {
-        v.is_finite() && (if zero_ok { v >= 0.0 } else { v > 0.0 }) && v <= MAX_STEP_TIME
+        v.is_finite() && (if zero_ok { v >= 0.0 } else { v as f32 > 0.0 }) && v <= MAX_STEP_TIME
     };
     match *step {
         Step::Attitude {
@@ -229,6 +231,24 @@ pub fn save(path: &Path, steps: &[Step]) -> Result<(), MissionFileError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hold_too_small_for_a_mission_item_is_refused() {
+        // Found by fuzzing (mission_file): 1e-300 s loaded, then uploaded as 0 s.
+        let step = Step::Attitude {
+            elevation: 1.0,
+            travel: 2.0,
+            hold: 1e-300,
+        };
+        let (field, _) = check_step(&step).expect_err("refused");
+        assert_eq!(field, "hold");
+        let text = "[[step]]\nelevation = 1.0\ntravel = 2.0\nhold = 1e-300\n";
+        assert!(toml_file::parse("m.toml", text).is_err());
+        assert!(
+            check_step(&Step::Delay { seconds: 1e-300 }).is_ok(),
+            "a delay may be 0"
+        );
+    }
 
     #[test]
     fn items_carry_the_protocols_fields() {
