@@ -57,19 +57,7 @@ pub fn params_file(data: &[u8]) {
     std::fs::write(&path, data).expect("scratch file writable");
     let profile = heli_sim::Profile::builtin("paper").expect("built in");
     let start = load_params(&profile, Some(&path), None);
-    let store = &start.store;
-    for i in 0..store.len() {
-        let (Some(def), Some(v)) = (store.def(i), store.value(i)) else {
-            panic!("parameter {i} without definition or value");
-        };
-        assert!(
-            v.is_finite() && v >= def.min && v <= def.max,
-            "start-up {} = {v} outside [{}, {}]",
-            def.name,
-            def.min,
-            def.max
-        );
-    }
+    crate::rig::params_in_range(&start.store);
     if let Ok(Some(values)) = file::load(&path) {
         std::fs::write(&path, file::render(&values)).expect("scratch file writable");
         match file::load(&path) {

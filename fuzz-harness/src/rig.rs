@@ -173,22 +173,7 @@ impl Rig {
             0,
             "the vehicle produced a message it cannot encode"
         );
-        let p = self.vehicle.params();
-        for i in 0..p.len() {
-            let (Some(def), Some(v)) = (p.def(i), p.value(i)) else {
-                panic!(
-                    "parameter index {i} of {} has no definition or value",
-                    p.len()
-                );
-            };
-            assert!(
-                v.is_finite() && v >= def.min && v <= def.max,
-                "{} = {v} outside [{}, {}]",
-                def.name,
-                def.min,
-                def.max
-            );
-        }
+        params_in_range(self.vehicle.params());
         let (e, t) = self.vehicle.target();
         assert!(
             e.is_finite() && t.is_finite(),
@@ -199,6 +184,25 @@ impl Rig {
     /// The state machine, for assertions of tests.
     pub fn vehicle(&self) -> &VehicleLink {
         &self.vehicle
+    }
+}
+
+/// Every parameter of `p` finite and inside its table range.
+pub fn params_in_range(p: &ParamStore) {
+    for i in 0..p.len() {
+        let (Some(def), Some(v)) = (p.def(i), p.value(i)) else {
+            panic!(
+                "parameter index {i} of {} has no definition or value",
+                p.len()
+            );
+        };
+        assert!(
+            v.is_finite() && v >= def.min && v <= def.max,
+            "{} = {v} outside [{}, {}]",
+            def.name,
+            def.min,
+            def.max
+        );
     }
 }
 
