@@ -7,7 +7,6 @@
 //! steps (to f32 precision, the items' type), and renders to a file of its format that loads
 //! back with as many steps.
 
-use std::cell::RefCell;
 use std::path::PathBuf;
 
 use heli_gcs::mission_file::{self, Step, toml_file, wpl};
@@ -16,29 +15,29 @@ use heli_vehicle::run::setup::load_params;
 
 thread_local! {
     /// One scratch file per thread (tests run on several threads; libFuzzer on one).
-    static SCRATCH: RefCell<Option<PathBuf>> = const { RefCell::new(None) };
+    static SCRATCH: PathBuf = {
+        // tmpfs when there is one: the loader reads a real file on every execution.
+        let base = if std::path::Path::new("/dev/shm").is_dir() {
+            PathBuf::from("/dev/shm")
+        } else {
+            std::env::temp_dir()
+        };
+        base.join(format!(
+            "heli-fuzz-{}-{:?}.toml",
+            std::process::id(),
+            std::thread::current().id()
+        ))
+    };
 }
 
-fn scratch() -> PathBuf {
-    SCRATCH.with(|s| {
-        s.borrow_mut()
-            .get_or_insert_with(|| {
-                // tmpfs when there is one: the loader reads a real file on every execution.
-                let base = if std::path::Path::new("/dev/shm").is_dir() {
-                    PathBuf::from("/dev/shm")
-                } else {
-                    std::env::temp_dir()
-                };
-                let dir = base.join(format!(
-                    "heli-fuzz-{}-{:?}",
-                    std::process::id(),
-                    std::thread::current().id()
-                ));
-                std::fs::create_dir_all(&dir).expect("scratch directory");
-                dir.join("params.toml")
-            })
-            .clone()
-    })
+/// Runs `f` on the scratch file holding `data`, then removes the file (and the loader's
+/// temporary files next to it never exist: nothing here saves).
+fn with_scratch(data: &[u8], f: impl FnOnce(&std::path::Path)) {
+    SCRATCH.with(|path| {
+        std::fs::write(path, data).expect("scratch file writable");
+        f(path);
+        let _ = std::fs::remove_file(path);
+    });
 }
 
 fn same_bits(
@@ -53,18 +52,20 @@ fn same_bits(
 
 /// The `--params` file loader and the start-up path with `data` as the file.
 pub fn params_file(data: &[u8]) {
-    let path = scratch();
-    std::fs::write(&path, data).expect("scratch file writable");
-    let profile = heli_sim::Profile::builtin("paper").expect("built in");
-    let start = load_params(&profile, Some(&path), None);
-    crate::rig::params_in_range(&start.store);
-    if let Ok(Some(values)) = file::load(&path) {
-        std::fs::write(&path, file::render(&values)).expect("scratch file writable");
-        match file::load(&path) {
-            Ok(Some(again)) => assert!(same_bits(&values, &again), "render/load changed values"),
-            other => panic!("rendered parameter file does not load: {other:?}"),
+    with_scratch(data, |path| {
+        let profile = heli_sim::Profile::builtin("paper").expect("built in");
+        let start = load_params(&profile, Some(path), None);
+        crate::rig::params_in_range(&start.store);
+        if let Ok(Some(values)) = file::load(path) {
+            std::fs::write(path, file::render(&values)).expect("scratch file writable");
+            match file::load(path) {
+                Ok(Some(again)) => {
+                    assert!(same_bits(&values, &again), "render/load changed values")
+                }
+                other => panic!("rendered parameter file does not load: {other:?}"),
+            }
         }
-    }
+    });
 }
 
 fn close(a: f64, b: f64) -> bool {
