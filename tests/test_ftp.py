@@ -13,6 +13,7 @@ import time
 import zlib
 
 from conftest import gcs, wait_heartbeat
+from gcs_util import gcs_bin, ok, run_gcs  # noqa: F401
 from test_gcs_fleet import mavproxy_ready  # noqa: F401
 from test_params import list_all
 from vehicle_util import command, wait_msg
@@ -203,3 +204,21 @@ def test_component_metadata_is_found_and_downloaded_over_ftp(vehicle):
     assert (op, data[0]) == (OP_NAK, ERR_NOT_FOUND)
     (op, _, _, _, data, _), = ftp.request(OP_LIST, data=b"/")
     assert op == OP_ACK and data.split(b"\0")[:2] == [b"D@PARAM", b"Dmetadata"]
+
+
+def test_heli_gcs_shows_description_and_range_from_the_vehicle(vehicle, gcs_bin):  # noqa: F811
+    v = vehicle()
+    lk = ["--link", f"udpout:127.0.0.1:{v.port}"]
+    got = json.loads(ok(run_gcs(gcs_bin, "param", "get", "FS_GCS_ACTION", "--json", *lk)))
+    meta = got["metadata"]
+    assert meta is not None, got
+    assert [x["value"] for x in meta["values"]] == [0, 1, 4]
+    assert meta["description"] and meta["range"] == "0 none, 1 HOLD, 4 LAND"
+    assert got["metadata_note"] is None
+    t = json.loads(ok(run_gcs(gcs_bin, "param", "get", "FS_GCS_TIMEOUT", "--json", *lk)))
+    assert (t["metadata"]["units"], t["metadata"]["min"], t["metadata"]["max"]) == ("s", 0.5, 600.0)
+    human = ok(run_gcs(gcs_bin, "param", "get", "FS_GCS_TIMEOUT", *lk))
+    assert "accepted 0.5 .. 600" in human and "s" in human, human
+    listed = json.loads(ok(run_gcs(gcs_bin, "param", "list", "--json", *lk)))
+    assert set(listed["metadata"]) == set(listed["params"])
+    assert all(m is not None for m in listed["metadata"].values())

@@ -13,7 +13,7 @@ use serde_json::json;
 
 use super::flight::emit;
 use super::session::{LinkOpts, Session};
-use crate::model::param_meta;
+use crate::model::param_meta::MetaState;
 use crate::model::params::ParamValue;
 use crate::model::tx::Success;
 
@@ -110,11 +110,41 @@ pub fn parse_file(path: &Path, text: &str) -> anyhow::Result<Vec<(usize, String,
     Ok(out)
 }
 
-fn meta_cols(name: &str) -> (String, String) {
-    match param_meta::builtin().get(name) {
-        Some(m) => (m.unit.clone(), m.range.to_string()),
-        None => (String::new(), String::new()),
+/// The vehicle's parameter metadata, downloaded from it (component information over
+/// MAVLink FTP). Without it the values are still shown, and stderr says why there is none.
+async fn metadata(s: &mut Session, sysid: u8) -> MetaState {
+    let now = s.now();
+    let id = s.gcs.param_metadata(sysid, now);
+    let outcome = s.finish(id, TX_MAX).await;
+    let state = s
+        .gcs
+        .vehicle(sysid)
+        .map(|v| v.metadata.clone())
+        .unwrap_or_default();
+    if let (Err(e), MetaState::Loaded(_)) = (&outcome, &state) {
+        eprintln!("parameter metadata: {e}");
     }
+    if let Some(note) = state.note() {
+        eprintln!("vehicle {sysid}: {note}");
+    }
+    state
+}
+
+/// A parameter's metadata as JSON (`null` when the vehicle gave none).
+fn meta_json(meta: &MetaState, name: &str) -> serde_json::Value {
+    meta.get(name).map_or(serde_json::Value::Null, |m| {
+        json!({
+            "units": m.units,
+            "min": m.min,
+            "max": m.max,
+            "default": m.default,
+            "whole": m.whole(),
+            "values": m.values.iter().map(|v| json!({"value": v.value, "description": v.description})).collect::<Vec<_>>(),
+            "range": m.range_text(),
+            "description": m.short_desc,
+            "long_description": m.long_desc,
+        })
+    })
 }
 
 /// `param ...`.
@@ -136,11 +166,12 @@ pub async fn run(opts: &LinkOpts, cmd: &ParamCmd) -> anyhow::Result<()> {
     let sysid = s.vehicle(opts.sysid, opts.wait()?).await?;
     match cmd {
         ParamCmd::List => {
+            let meta = metadata(&mut s, sysid).await;
             let all = list(&mut s, sysid).await?;
             let human: Vec<String> = all
                 .iter()
                 .map(|(n, v)| {
-                    let (unit, range) = meta_cols(n);
+                    let (unit, range) = meta.columns(n);
                     format!("{n:<16} {:>14} {unit:<8} {range}", v.value)
                 })
                 .collect();
@@ -148,23 +179,39 @@ pub async fn run(opts: &LinkOpts, cmd: &ParamCmd) -> anyhow::Result<()> {
                 .iter()
                 .map(|(n, v)| (n.clone(), json!(v.value)))
                 .collect();
+            let metadata: serde_json::Map<String, serde_json::Value> = all
+                .iter()
+                .map(|(n, _)| (n.clone(), meta_json(&meta, n)))
+                .collect();
             emit(
                 opts,
                 &human.join("\n"),
-                json!({ "sysid": sysid, "params": map }),
+                json!({ "sysid": sysid, "params": map, "metadata": metadata,
+                        "metadata_note": meta.note() }),
             );
         }
         ParamCmd::Get { name } => {
+            let meta = metadata(&mut s, sysid).await;
             let now = s.now();
             let id = s.gcs.param_get(sysid, name, now)?;
             let Success::Param { value, .. } = s.finish(id, TX_MAX).await? else {
                 bail!("unexpected answer");
             };
-            let (unit, range) = meta_cols(name);
+            let human = match meta.get(name) {
+                Some(m) => format!(
+                    "{name} = {value} {}  (accepted {}; default {})\n  {}",
+                    m.units,
+                    m.range_text(),
+                    m.default.map_or_else(|| "?".to_string(), |d| d.to_string()),
+                    m.short_desc
+                ),
+                None => format!("{name} = {value}"),
+            };
             emit(
                 opts,
-                &format!("{name} = {value} {unit}  (accepted {range})"),
-                json!({ "sysid": sysid, "name": name, "value": value }),
+                &human,
+                json!({ "sysid": sysid, "name": name, "value": value,
+                        "metadata": meta_json(&meta, name), "metadata_note": meta.note() }),
             );
         }
         ParamCmd::Set { name, value } => {

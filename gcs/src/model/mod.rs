@@ -8,10 +8,13 @@
 //! - [`tx`], [`command_tx`], [`param_tx`], [`mission_tx`]: requests with acknowledgement,
 //!   retries and timeouts.
 //! - [`requests`]: one-way messages (our heartbeat, setpoints).
+//! - [`metadata_tx`] and [`param_meta`]: the vehicle's parameter metadata (units, ranges,
+//!   descriptions), downloaded from it over MAVLink FTP (component information).
 
 pub mod command_tx;
 pub mod history;
 pub mod link_quality;
+pub mod metadata_tx;
 pub mod mission_tx;
 pub mod param_meta;
 pub mod param_tx;
@@ -31,7 +34,7 @@ use heli_protocol::mavlink::Message;
 use heli_protocol::param_id::ParamIdError;
 use heli_protocol::{FlightMode, MavHeader, MavMessage, ids};
 
-use tx::{Outcome, Peer, Retry, Transaction, TxError, TxId};
+use tx::{Outcome, Peer, Retry, Success, Transaction, TxError, TxId};
 pub use vehicle::{Connection, Vehicle};
 
 /// The ground station's identity and timing.
@@ -340,6 +343,15 @@ impl Gcs {
             return;
         };
         let outcome = outcome.map_err(|e| e.with_reason(self.reason(a.sysid, a.started)));
+        if a.tx.exclusive_kind() == Some(metadata_tx::KIND)
+            && let Some(v) = self.fleet.get_mut(&a.sysid)
+        {
+            v.metadata = match &outcome {
+                Ok(Success::Metadata(m)) => param_meta::MetaState::loaded(m.clone()),
+                Ok(other) => param_meta::MetaState::Unavailable(format!("{other:?}")),
+                Err(e) => param_meta::MetaState::Unavailable(e.to_string()),
+            };
+        }
         self.events.push(Event::Finished {
             id,
             sysid: a.sysid,
@@ -466,6 +478,15 @@ impl Gcs {
     /// The whole parameter list.
     pub fn param_list(&mut self, sysid: u8, now: f64) -> TxId {
         let tx = param_tx::ParamListTx::new(self.peer(sysid), self.cfg.param_retry);
+        self.start(sysid, Box::new(tx), now)
+    }
+
+    /// Download the vehicle's parameter metadata (stored in its [`Vehicle::metadata`]).
+    pub fn param_metadata(&mut self, sysid: u8, now: f64) -> TxId {
+        let tx = metadata_tx::MetadataTx::new(self.peer(sysid), self.cfg.command_retry);
+        if let Some(v) = self.fleet.get_mut(&sysid) {
+            v.metadata = param_meta::MetaState::Fetching;
+        }
         self.start(sysid, Box::new(tx), now)
     }
 

@@ -64,6 +64,8 @@ pub enum Success {
     Params(BTreeMap<String, ParamValue>),
     /// A downloaded mission.
     Mission(Vec<MISSION_ITEM_INT_DATA>),
+    /// A vehicle's parameter metadata (component information, over MAVLink FTP).
+    Metadata(heli_protocol::metadata::ParameterMetadata),
 }
 
 /// Why a transaction failed.

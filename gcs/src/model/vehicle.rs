@@ -33,6 +33,8 @@ pub struct Vehicle {
     pub telemetry: Telemetry,
     /// Parameters heard.
     pub params: ParamTable,
+    /// Parameter metadata downloaded from it.
+    pub metadata: super::param_meta::MetaState,
 }
 
 /// A STATUSTEXT's text up to its first NUL (a chunk of a long text keeps its spaces);
@@ -52,6 +54,7 @@ impl Vehicle {
             link: LinkQuality::default(),
             telemetry: Telemetry::default(),
             params: ParamTable::default(),
+            metadata: Default::default(),
         }
     }
 

@@ -320,6 +320,13 @@ impl App {
                 {
                     gcs.param_list(s, now);
                 }
+                if let Some(s) = self.selected
+                    && gcs.vehicle(s).is_some_and(|v| {
+                        matches!(v.metadata, crate::model::param_meta::MetaState::NotAsked)
+                    })
+                {
+                    gcs.param_metadata(s, now);
+                }
                 self.overlay = Overlay::Params(ParamBrowser::default());
             }
             KeyCode::Up => self.nudge(gcs, NUDGE_ELEVATION, 0.0),

@@ -101,6 +101,7 @@ impl ParamBrowser {
             KeyCode::Char('/') => self.searching = true,
             KeyCode::Char('r') => {
                 gcs.param_list(sysid, now);
+                gcs.param_metadata(sysid, now);
                 self.last = Some(Ok("reloading the parameter list…".into()));
             }
             KeyCode::Enter | KeyCode::Char('e') => {

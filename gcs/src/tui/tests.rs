@@ -320,10 +320,9 @@ fn parameter_browser_shows_range_and_refusal() {
     );
     r.gcs.take_outgoing();
     r.step(vec![key('p')], 0.1);
+    let mut sent = r.gcs.take_outgoing();
     assert!(
-        r.gcs
-            .take_outgoing()
-            .iter()
+        sent.iter()
             .any(|m| matches!(m, MavMessage::PARAM_REQUEST_LIST(_)))
     );
     r.step(
@@ -335,6 +334,29 @@ fn parameter_browser_shows_range_and_refusal() {
     );
     let s = r.screen();
     assert!(s.contains("2 of 2 received"), "{s}");
+    assert!(
+        !s.contains("0.1 .. 50") && s.contains("downloading parameter metadata"),
+        "no range before the vehicle's metadata arrives: {s}"
+    );
+    // The vehicle answers the metadata download (REQUEST_MESSAGE, then FTP).
+    let mut vehicle = crate::model::metadata_tx::FakeVehicle::new(
+        r#"{"version":1,"parameters":[{"name":"REF_WN","type":"Float",
+           "shortDesc":"reference filter natural frequency omega_n","units":"rad/s",
+           "min":0.1,"max":50,"default":4}]}"#,
+    );
+    for round in 0..200u8 {
+        let answers: Vec<Input> = sent
+            .iter()
+            .filter_map(|m| vehicle.answer(m))
+            .map(|m| frame(1, round, m))
+            .collect();
+        if answers.is_empty() {
+            break;
+        }
+        r.step(answers, 0.2);
+        sent = r.gcs.take_outgoing();
+    }
+    let s = r.screen();
     assert!(s.contains("0.1 .. 50"), "range of REF_WN shown: {s}");
     // Search, select, edit a value out of range.
     r.step(

@@ -13,7 +13,6 @@ use ratatui::widgets::{
 use super::app::{App, KEYS, Overlay, Tone};
 use super::param_browser::ParamBrowser;
 use crate::model::history::History;
-use crate::model::param_meta;
 use crate::model::{Connection, Gcs, Vehicle};
 use heli_protocol::dialect::MavSeverity;
 
@@ -353,7 +352,7 @@ fn param_overlay(f: &mut Frame, area: Rect, b: &ParamBrowser, gcs: &Gcs, sysid: 
     let visible = usize::from(list.height.saturating_sub(1)).max(1);
     let sel = b.selected.min(names.len().saturating_sub(1));
     let first = sel.saturating_sub(visible - 1);
-    let meta = param_meta::builtin();
+    let meta = v.map(|v| &v.metadata);
     let rows: Vec<Row> = names
         .iter()
         .enumerate()
@@ -363,9 +362,7 @@ fn param_overlay(f: &mut Frame, area: Rect, b: &ParamBrowser, gcs: &Gcs, sysid: 
             let value = v
                 .and_then(|v| v.params.values.get(n))
                 .map_or_else(String::new, |p| p.value.to_string());
-            let (unit, range) = meta.get(n).map_or((String::new(), String::new()), |m| {
-                (m.unit.clone(), m.range.to_string())
-            });
+            let (unit, range) = meta.map_or((String::new(), String::new()), |m| m.columns(n));
             let row = Row::new([
                 Cell::from(n.clone()),
                 Cell::from(value),
@@ -388,16 +385,19 @@ fn param_overlay(f: &mut Frame, area: Rect, b: &ParamBrowser, gcs: &Gcs, sysid: 
     f.render_widget(table, list);
     let mut lines = Vec::new();
     if let Some(n) = names.get(sel) {
-        match meta.get(n) {
+        match meta.and_then(|m| m.get(n)) {
             Some(m) => {
-                lines.push(Line::from(format!("{n}: {}", m.description)));
+                lines.push(Line::from(format!("{n}: {}", m.short_desc)));
                 lines.push(Line::from(format!(
                     "range {}  default {}",
-                    m.range,
+                    m.range_text(),
                     fmt(m.default, 4)
                 )));
             }
-            None => lines.push(Line::from(format!("{n}: no description known"))),
+            None => {
+                let why = meta.and_then(|m| m.note()).unwrap_or_default();
+                lines.push(Line::from(format!("{n}: no description known ({why})")));
+            }
         }
     } else if count == 0 {
         lines.push(Line::from("waiting for the parameter list… (r asks again)"));
