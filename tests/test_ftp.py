@@ -9,10 +9,13 @@ import json
 import struct
 import subprocess
 import sys
+import threading
 import time
 import zlib
 
-from conftest import gcs, wait_heartbeat
+from pymavlink import mavutil
+
+from conftest import free_udp_port, gcs, wait_heartbeat
 from gcs_util import gcs_bin, ok, run_gcs  # noqa: F401
 from test_gcs_fleet import mavproxy_ready  # noqa: F401
 from test_params import list_all
@@ -222,3 +225,56 @@ def test_heli_gcs_shows_description_and_range_from_the_vehicle(vehicle, gcs_bin)
     listed = json.loads(ok(run_gcs(gcs_bin, "param", "list", "--json", *lk)))
     assert set(listed["metadata"]) == set(listed["params"])
     assert all(m is not None for m in listed["metadata"].values())
+
+
+def fake_vehicle_without_metadata(port, stop, seconds=60.0):
+    """A vehicle that knows nothing of component metadata: heartbeats, two parameters, and
+    REQUEST_MESSAGE answered UNSUPPORTED. Runs until `stop` is set or `seconds` pass."""
+    m = mavutil.mavlink
+    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=1,
+                                      source_component=1)
+    params = [("CTRL_TYPE", 0.0), ("REF_WN", 4.5)]
+    deadline = time.monotonic() + seconds
+    next_hb = 0.0
+    while not stop.is_set() and time.monotonic() < deadline:
+        if time.monotonic() >= next_hb:
+            conn.mav.heartbeat_send(m.MAV_TYPE_HELICOPTER, m.MAV_AUTOPILOT_GENERIC, 1, 0,
+                                    m.MAV_STATE_STANDBY)
+            next_hb = time.monotonic() + 0.5
+        msg = conn.recv_match(blocking=True, timeout=0.1)
+        if msg is None:
+            continue
+        t = msg.get_type()
+        if t == "PARAM_REQUEST_LIST":
+            for i, (n, v) in enumerate(params):
+                conn.mav.param_value_send(n.encode(), v, m.MAV_PARAM_TYPE_REAL32, len(params), i)
+        elif t == "PARAM_REQUEST_READ":
+            for i, (n, v) in enumerate(params):
+                if n == msg.param_id or i == msg.param_index:
+                    conn.mav.param_value_send(n.encode(), v, m.MAV_PARAM_TYPE_REAL32,
+                                              len(params), i)
+        elif t == "COMMAND_LONG":
+            conn.mav.command_ack_send(msg.command, m.MAV_RESULT_UNSUPPORTED, 0, 0,
+                                      msg.get_srcSystem(), msg.get_srcComponent())
+    conn.close()
+
+
+def test_heli_gcs_without_vehicle_metadata_shows_values_and_says_so(gcs_bin):  # noqa: F811
+    port = free_udp_port()
+    stop = threading.Event()
+    t = threading.Thread(target=fake_vehicle_without_metadata, args=(port, stop), daemon=True)
+    t.start()
+    try:
+        lk = ["--link", f"udpout:127.0.0.1:{port}"]
+        r = run_gcs(gcs_bin, "param", "get", "REF_WN", "--json", *lk)
+        got = json.loads(ok(r))
+        assert abs(got["value"] - 4.5) < 1e-6 and got["metadata"] is None, got
+        assert "no parameter metadata from the vehicle" in got["metadata_note"], got
+        assert "UNSUPPORTED" in got["metadata_note"], got
+        r = run_gcs(gcs_bin, "param", "list", *lk)
+        out = ok(r)
+        assert "REF_WN" in out and "CTRL_TYPE" in out, out
+        assert "no parameter metadata from the vehicle" in r.stderr, r.stderr
+    finally:
+        stop.set()
+        t.join(timeout=10)

@@ -115,15 +115,13 @@ pub fn parse_file(path: &Path, text: &str) -> anyhow::Result<Vec<(usize, String,
 async fn metadata(s: &mut Session, sysid: u8) -> MetaState {
     let now = s.now();
     let id = s.gcs.param_metadata(sysid, now);
-    let outcome = s.finish(id, TX_MAX).await;
+    // A failure is recorded in the vehicle's metadata state, which says why below.
+    let _ = s.finish(id, TX_MAX).await;
     let state = s
         .gcs
         .vehicle(sysid)
         .map(|v| v.metadata.clone())
         .unwrap_or_default();
-    if let (Err(e), MetaState::Loaded(_)) = (&outcome, &state) {
-        eprintln!("parameter metadata: {e}");
-    }
     if let Some(note) = state.note() {
         eprintln!("vehicle {sysid}: {note}");
     }
