@@ -117,9 +117,10 @@ def no_gcs_failsafe(conn):
     # At --speed max the vehicle's 5 s GCS timeout is a few wall milliseconds, and its
     # streams (on the vehicle clock) would flood the ground station's socket buffer, where
     # the events a test waits for would be lost: keep ATTITUDE, HEARTBEAT and the events.
-    assert param_set(conn, "FS_GCS_ACTION", 0) is not None
-    for name in ("SR_DEBUG", "SR_ACTUATOR", "SR_ATT_TARGET"):
-        assert param_set(conn, name, 0) is not None
+    # PARAM_SET is idempotent: resent when its PARAM_VALUE is lost in that flood, as ground
+    # stations do (at most 3 tries).
+    for name in ("FS_GCS_ACTION", "SR_DEBUG", "SR_ACTUATOR", "SR_ATT_TARGET"):
+        assert any(param_set(conn, name, 0) is not None for _ in range(3)), name
 
 
 def speed_factor(speed):
