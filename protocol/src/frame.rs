@@ -54,6 +54,19 @@ pub enum DecodeError {
         /// The value found.
         value: u64,
     },
+    /// The payload length is impossible for the message: longer than the message (MAVLink 2
+    /// may only trim trailing zeros, never add bytes), or a MAVLink 1 payload that is not
+    /// exactly the message's length (MAVLink 1 never trims). The `mavlink` crate would
+    /// zero-pad or ignore the difference and decode it anyway.
+    #[error("message id {id}: payload of {len} bytes, expected {expected}")]
+    BadLength {
+        /// The message id in the frame.
+        id: u32,
+        /// Payload bytes received.
+        len: usize,
+        /// What the message allows.
+        expected: String,
+    },
     /// Any other decoding failure reported by the `mavlink` crate.
     #[error("message id {id} does not decode: {reason}")]
     Invalid {
@@ -357,7 +370,12 @@ impl Scan<'_> {
         }
         let payload = &rest[header_len..crc_end];
         let message = if known {
-            MavMessage::parse(version, msg_id, payload).map_err(|e| decode_error(msg_id, e))
+            match length_problem(version, msg_id, payload.len()) {
+                Some(e) => Err(e),
+                None => {
+                    MavMessage::parse(version, msg_id, payload).map_err(|e| decode_error(msg_id, e))
+                }
+            }
         } else {
             Err(DecodeError::UnknownMessage { id: msg_id })
         };
@@ -376,6 +394,64 @@ impl Scan<'_> {
     }
 }
 
+/// The largest payload of the messages the vehicle acts on (their `ENCODED_LEN`, extensions
+/// included); `None` for the others, which are not checked here.
+#[allow(deprecated)] // SET_MODE, MISSION_ITEM, MISSION_REQUEST: still sent by ground stations
+fn max_payload(msg_id: u32) -> Option<usize> {
+    use crate::dialect::*;
+    use mavlink::MessageData;
+    macro_rules! lens {
+        ($($t:ty),* $(,)?) => {
+            $(if msg_id == <$t>::ID { return Some(<$t>::ENCODED_LEN); })*
+        };
+    }
+    lens!(
+        HEARTBEAT_DATA,
+        SET_MODE_DATA,
+        PARAM_REQUEST_READ_DATA,
+        PARAM_REQUEST_LIST_DATA,
+        PARAM_SET_DATA,
+        MISSION_ITEM_DATA,
+        MISSION_REQUEST_DATA,
+        MISSION_SET_CURRENT_DATA,
+        MISSION_REQUEST_LIST_DATA,
+        MISSION_COUNT_DATA,
+        MISSION_CLEAR_ALL_DATA,
+        MISSION_ACK_DATA,
+        MISSION_REQUEST_INT_DATA,
+        MISSION_ITEM_INT_DATA,
+        COMMAND_INT_DATA,
+        COMMAND_LONG_DATA,
+        SET_ATTITUDE_TARGET_DATA,
+        TIMESYNC_DATA,
+        SETUP_SIGNING_DATA,
+        RADIO_STATUS_DATA,
+    );
+    None
+}
+
+/// Why a known message's payload length is impossible, if it is (see
+/// [`DecodeError::BadLength`]). MAVLink 1 frames must carry exactly the message's base
+/// length (the length MAVLink 1 serialization gives, extensions excluded).
+fn length_problem(version: MavlinkVersion, msg_id: u32, len: usize) -> Option<DecodeError> {
+    let bad = |expected: String| DecodeError::BadLength {
+        id: msg_id,
+        len,
+        expected,
+    };
+    match version {
+        MavlinkVersion::V1 => {
+            let base = MavMessage::default_message_from_id(msg_id)
+                .map(|m| m.ser(MavlinkVersion::V1, &mut [0u8; 255]))?;
+            (len != base).then(|| bad(format!("exactly {base} (MAVLink 1)")))
+        }
+        MavlinkVersion::V2 => {
+            let max = max_payload(msg_id)?;
+            (len > max).then(|| bad(format!("at most {max}")))
+        }
+    }
+}
+
 fn decode_error(id: u32, e: mavlink::error::ParserError) -> DecodeError {
     match e {
         mavlink::error::ParserError::InvalidEnum { enum_type, value } => DecodeError::InvalidEnum {
@@ -388,5 +464,66 @@ fn decode_error(id: u32, e: mavlink::error::ParserError) -> DecodeError {
             id,
             reason: other.to_string(),
         },
+    }
+}
+
+#[cfg(test)]
+mod length_tests {
+    use super::*;
+    use crate::dialect::{COMMAND_LONG_DATA, MavCmd};
+    use crate::encode::encode_v2_frame;
+
+    fn arm() -> MavMessage {
+        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            target_system: 1,
+            target_component: 1,
+            param1: 1.0,
+            ..Default::default()
+        })
+    }
+
+    #[test]
+    fn a_payload_longer_than_the_message_is_not_decoded() {
+        let mut buf = [0u8; 255];
+        let n = arm().ser(MavlinkVersion::V2, &mut buf);
+        let extra = MavMessage::extra_crc(76);
+        let ok = encode_v2_frame(255, 190, 0, 76, &buf[..n], extra, None);
+        assert!(
+            parse_datagram(&ok)[0]
+                .as_ref()
+                .is_ok_and(|f| f.message.is_ok())
+        );
+        let mut long = buf[..33].to_vec();
+        long.extend_from_slice(&[7; 10]);
+        let f = parse_datagram(&encode_v2_frame(255, 190, 0, 76, &long, extra, None));
+        assert!(
+            matches!(&f[0], Ok(f) if matches!(f.message, Err(DecodeError::BadLength { len: 43, .. }))),
+            "{f:?}"
+        );
+    }
+
+    #[test]
+    fn a_short_mavlink1_payload_is_not_decoded() {
+        let v1 = |payload: &[u8]| {
+            let mut frame = vec![STX_V1, payload.len() as u8, 0, 255, 190, 76];
+            frame.extend_from_slice(payload);
+            let crc = calculate_crc(&frame[1..], MavMessage::extra_crc(76));
+            frame.extend_from_slice(&crc.to_le_bytes());
+            frame
+        };
+        let mut buf = [0u8; 255];
+        let n = arm().ser(MavlinkVersion::V1, &mut buf);
+        assert_eq!(n, 33);
+        assert!(
+            parse_datagram(&v1(&buf[..n]))[0]
+                .as_ref()
+                .is_ok_and(|f| f.message.is_ok())
+        );
+        let f = parse_datagram(&v1(&buf[..31]));
+        assert!(
+            matches!(&f[0], Ok(f) if matches!(f.message, Err(DecodeError::BadLength { len: 31, .. }))),
+            "{f:?}"
+        );
     }
 }

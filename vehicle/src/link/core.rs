@@ -15,8 +15,8 @@ use heli_protocol::mavlink::Message;
 use heli_protocol::signing::{Admission, DropReason, Verifier, admit, signing_timestamp};
 use heli_protocol::tlog::never_log;
 use heli_protocol::{
-    Encoder, Frame, Outbound, SigningKey, parse_datagram, raw_command_id, raw_mission_item,
-    tlog_record,
+    DecodeError, Encoder, Frame, Outbound, SigningKey, parse_datagram, raw_command_id,
+    raw_mission_item, tlog_record,
 };
 
 use super::peers::{PeerId, PeerTable};
@@ -225,6 +225,12 @@ impl LinkCore {
                     return;
                 }
                 InboundMessage::Known(m)
+            }
+            // A payload of impossible length is not that message at all: never executed,
+            // never answered.
+            Err(DecodeError::BadLength { .. }) => {
+                self.stats.dropped_undecodable += 1;
+                return;
             }
             // A command the dialect cannot decode (unknown MAV_CMD, or an unknown MAV_FRAME
             // in COMMAND_INT) still deserves its COMMAND_ACK: hand over its raw id.
