@@ -309,3 +309,21 @@ def test_frames_from_system_id_zero_are_not_answered(vehicle):
             continue
         # msg id 77 (COMMAND_ACK) must not come back; telemetry to the new peer is fine.
         assert not (data[0] == 0xFD and int.from_bytes(data[7:10], "little") == 77), "answered"
+
+
+def test_one_gcs_cannot_silence_another_gcs_attitude(vehicle):
+    """Item 5: message intervals were global: one GCS could set another's ATTITUDE off."""
+    v = vehicle()
+    a = connect(v)
+    b = connect(v, source_system=250)
+    with heartbeats(a, 0.5), heartbeats(b, 0.5):
+        ack = command(b, mav.MAV_CMD_SET_MESSAGE_INTERVAL, 30, -1)
+        assert ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED
+        ack = command(b, mav.MAV_CMD_SET_MESSAGE_INTERVAL, 0, -1)
+        assert ack is not None and ack.result == mav.MAV_RESULT_DENIED, "HEARTBEAT stays on"
+        got = attitude_count_over(a, 3000)
+        assert got >= 57, f"GCS a got {got} ATTITUDE in 3 s of vehicle time after b turned it off"
+        time.sleep(0.5)
+        while b.recv_match(blocking=False) is not None:
+            pass
+        assert wait_msg(b, "ATTITUDE", timeout=1.5) is None, "b asked for no ATTITUDE"

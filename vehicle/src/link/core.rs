@@ -144,6 +144,11 @@ impl LinkCore {
         self.peers.expire(now);
     }
 
+    /// Peers forgotten since the last call (see [`PeerTable::take_forgotten`]).
+    pub fn take_forgotten(&mut self) -> Vec<PeerId> {
+        self.peers.take_forgotten()
+    }
+
     /// Process one datagram that arrived on `endpoint` from `from`.
     pub fn on_datagram(
         &mut self,
@@ -306,11 +311,17 @@ impl LinkCore {
     /// that destination's next sequence number.
     pub fn plan_send(&mut self, dest: Destination, out: &Outbound, unix_time_us: u64) -> Planned {
         let signing = self.key.is_some();
-        let ids: Vec<PeerId> = match dest {
+        let ids: Vec<PeerId> = match &dest {
             Destination::All => self.peers.allowed(signing).map(|p| p.id).collect(),
+            Destination::AllExcept(except) => self
+                .peers
+                .allowed(signing)
+                .map(|p| p.id)
+                .filter(|id| !except.contains(id))
+                .collect(),
             Destination::Peer(id) => self
                 .peers
-                .get(id)
+                .get(*id)
                 .filter(|p| !signing || p.authenticated)
                 .map(|p| vec![p.id])
                 .unwrap_or_default(),

@@ -181,6 +181,11 @@ impl Link {
         }
     }
 
+    /// Peers forgotten since the last call (expired or made room for a newcomer).
+    pub fn take_forgotten(&mut self) -> Vec<PeerId> {
+        self.core.take_forgotten()
+    }
+
     /// Send `out` as MAVLink 2 (signed when a key is set) to `dest`.
     pub async fn send(&mut self, dest: Destination, out: &Outbound) {
         self.core.expire(now());

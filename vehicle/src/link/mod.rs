@@ -111,11 +111,14 @@ pub enum InboundMessage {
 }
 
 /// Where to send.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Destination {
     /// Every udpout target and every remembered udpin peer (under signing: only peers that
     /// have sent a correctly signed frame).
     All,
+    /// As [`Destination::All`], except these peers (they chose their own interval for this
+    /// stream with SET_MESSAGE_INTERVAL).
+    AllExcept(Vec<PeerId>),
     /// One peer (nothing is sent if it has been forgotten, or under signing if it is not
     /// authenticated).
     Peer(PeerId),

@@ -57,6 +57,8 @@ impl Peer {
 pub struct PeerTable {
     targets: Vec<Peer>,
     peers: Vec<Peer>,
+    /// Ids forgotten (expired or made room) since [`PeerTable::take_forgotten`].
+    forgotten: Vec<PeerId>,
     next_id: PeerId,
     timeout: Duration,
 }
@@ -80,6 +82,7 @@ impl PeerTable {
             next_id: targets.len() as PeerId,
             targets,
             peers: Vec::new(),
+            forgotten: Vec::new(),
             timeout,
         }
     }
@@ -129,7 +132,8 @@ impl PeerTable {
                 })
                 .min_by_key(|(_, p)| (p.authenticated, p.last_heard))
                 .map(|(i, _)| i)?;
-            self.peers.swap_remove(victim);
+            let gone = self.peers.swap_remove(victim);
+            self.note_forgotten(gone.id);
         }
         let id = self.next_id;
         self.next_id += 1;
@@ -146,13 +150,31 @@ impl PeerTable {
 
     /// Forget udpin peers silent for longer than the timeout; returns how many were forgotten.
     pub fn expire(&mut self, now: Instant) -> usize {
-        let before = self.peers.len();
         let timeout = self.timeout;
-        self.peers.retain(|p| {
-            p.last_heard
-                .is_some_and(|t| now.saturating_duration_since(t) <= timeout)
-        });
-        before - self.peers.len()
+        let (keep, gone): (Vec<Peer>, Vec<Peer>) =
+            std::mem::take(&mut self.peers).into_iter().partition(|p| {
+                p.last_heard
+                    .is_some_and(|t| now.saturating_duration_since(t) <= timeout)
+            });
+        self.peers = keep;
+        for p in &gone {
+            self.note_forgotten(p.id);
+        }
+        gone.len()
+    }
+
+    fn note_forgotten(&mut self, id: PeerId) {
+        // Bounded even if nobody collects them (the ids only matter to per-peer state).
+        if self.forgotten.len() >= 4 * MAX_PEERS {
+            self.forgotten.remove(0);
+        }
+        self.forgotten.push(id);
+    }
+
+    /// The peers forgotten since the last call (expired, or made room for a newcomer), so
+    /// per-peer state elsewhere (message intervals) can be dropped with them.
+    pub fn take_forgotten(&mut self) -> Vec<PeerId> {
+        std::mem::take(&mut self.forgotten)
     }
 
     /// A new key was set: every udpin peer must prove it again.

@@ -16,7 +16,7 @@
 
 use super::flight::{FORCE_DISARM, Refusal};
 use super::mission::Sender;
-use super::streams::IntervalRequest;
+use super::streams::{IntervalRequest, SetError};
 use super::{Effect, Persistence, Snapshot, VehicleLink, telemetry};
 use heli_protocol::dialect::{
     COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, MESSAGE_INTERVAL_DATA, MavCmd,
@@ -267,7 +267,6 @@ impl VehicleLink {
             MAV_CMD_SET_MESSAGE_INTERVAL => {
                 let msg = as_u16(p[0]).map(u32::from);
                 let req = IntervalRequest::from_param(p[1]);
-                let rates = self.params.settings().rates;
                 match (msg, req) {
                     // HEARTBEAT is how every ground station knows we are alive.
                     (Some(super::streams::id::HEARTBEAT), Some(r))
@@ -275,8 +274,16 @@ impl VehicleLink {
                     {
                         Err(denied("HEARTBEAT stays at 1 Hz".into()))
                     }
-                    (Some(m), Some(r)) if self.streams.set(m, r, &rates, self.now) => Ok(()),
-                    (Some(m), Some(_)) => Err(denied(format!("message {m} cannot be streamed"))),
+                    (Some(m), Some(r)) => match self.streams.set_for(from.peer, m, r, self.now) {
+                        Ok(()) => Ok(()),
+                        Err(SetError::NotAStream) => {
+                            Err(denied(format!("message {m} cannot be streamed")))
+                        }
+                        Err(SetError::Full) => Err((
+                            MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+                            "too many message intervals set".into(),
+                        )),
+                    },
                     _ => Err(denied(format!(
                         "SET_MESSAGE_INTERVAL: bad {} / {}",
                         p[0], p[1]
@@ -287,7 +294,7 @@ impl VehicleLink {
                 let msg = as_u16(p[0])
                     .ok_or_else(|| denied(format!("GET_MESSAGE_INTERVAL: bad id {}", p[0])))?;
                 after.push(MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
-                    interval_us: self.streams.interval_us(u32::from(msg)),
+                    interval_us: self.streams.interval_us_for(from.peer, u32::from(msg)),
                     message_id: msg,
                 }));
                 Ok(())

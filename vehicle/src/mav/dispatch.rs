@@ -292,9 +292,10 @@ impl VehicleLink {
         self.flight_tick(snap);
         let r = self.missions.tick(now);
         self.mission_replies((r, MissionChange::None));
-        for msg in self.streams.due(now) {
-            let msgs = self.stream_message(msg, snap);
-            self.send_all(msgs);
+        for (dest, msg) in self.streams.due_to(now) {
+            for m in self.stream_message(msg, snap) {
+                self.out.push((dest.clone(), Outbound::Message(m)));
+            }
         }
         self.take_out()
     }

@@ -428,7 +428,7 @@ fn mission_requests_with_an_undefined_mission_type_get_a_mission_ack() {
                         message: MavMessage::MISSION_ACK(a),
                         offset: 3,
                         value,
-                    } => Some((*d, a.mavtype, *value)),
+                    } => Some((d.clone(), a.mavtype, *value)),
                     _ => None,
                 })
                 .collect();
@@ -470,4 +470,64 @@ fn envelope_change_leaves_no_active_target_outside_it() {
         "{:?}",
         h.v.target()
     );
+}
+
+// ---------------------------------------------------------------- item 5: per-GCS intervals
+
+#[test]
+fn one_gcs_cannot_slow_or_silence_another_gcs_telemetry() {
+    let mut h = H::new();
+    const OTHER: PeerId = 2;
+    let set = |h: &mut H, peer: PeerId, us: f32| {
+        let out = h.from(
+            peer,
+            250,
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                param1: 30.0,
+                param2: us,
+                target_system: 1,
+                ..Default::default()
+            }),
+        );
+        ack_of(&out, MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL)
+    };
+    // The other GCS turns ATTITUDE off, then to 1 Hz, for itself.
+    assert_eq!(
+        set(&mut h, OTHER, -1.0),
+        Some(MavResult::MAV_RESULT_ACCEPTED)
+    );
+    let out = h.run(2.0, false);
+    assert_eq!(count_to(&out, GCS_PEER, 30), 40, "ours stays at 20 Hz");
+    assert_eq!(count_to(&out, OTHER, 30), 0);
+    assert_eq!(
+        set(&mut h, OTHER, 1e6),
+        Some(MavResult::MAV_RESULT_ACCEPTED)
+    );
+    let out = h.run(2.0, false);
+    assert_eq!(count_to(&out, GCS_PEER, 30), 40);
+    assert_eq!(count_to(&out, OTHER, 30), 2);
+    // GET_MESSAGE_INTERVAL answers each its own.
+    let get = |h: &mut H, peer: PeerId| {
+        let out = h.from(
+            peer,
+            250,
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                command: MavCmd::MAV_CMD_GET_MESSAGE_INTERVAL,
+                param1: 30.0,
+                target_system: 1,
+                ..Default::default()
+            }),
+        );
+        msgs(&out).into_iter().find_map(|m| match m {
+            MavMessage::MESSAGE_INTERVAL(i) => Some(i.interval_us),
+            _ => None,
+        })
+    };
+    assert_eq!(get(&mut h, OTHER), Some(1_000_000));
+    assert_eq!(get(&mut h, GCS_PEER), Some(50_000));
+    // Forgotten by the link: its override goes, and it would get the default again.
+    h.v.peers_forgotten(&[OTHER]);
+    let out = h.run(1.0, false);
+    assert_eq!(count_to(&out, OTHER, 30), 20);
 }

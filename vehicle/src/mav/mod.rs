@@ -170,6 +170,13 @@ impl VehicleLink {
         self.signing = on;
     }
 
+    /// The link forgot these peers: per-peer state (message intervals) goes with them.
+    pub fn peers_forgotten(&mut self, peers: &[PeerId]) {
+        for p in peers {
+            self.streams.forget(*p);
+        }
+    }
+
     /// Where parameter values are saved (see [`Persistence`]).
     pub fn set_persistence(&mut self, p: Persistence) {
         self.persistence = p;

@@ -1,11 +1,18 @@
 //! Telemetry streams: which message goes out how often, on the vehicle's clock.
 //!
 //! Each stream has a default interval (from the SR_* parameters, or fixed for HEARTBEAT and
-//! the 1 Hz status messages) that SET_MESSAGE_INTERVAL may override until reset with 0.
-//! Intervals shorter than the control period are accepted but can only be served once per
-//! tick.
+//! the 1 Hz status messages). SET_MESSAGE_INTERVAL overrides it *for the ground station that
+//! asked* (until it resets it with 0, or is forgotten by the link): one GCS cannot slow down or
+//! silence another's telemetry (issue 10 item 5). The default schedule goes to every peer
+//! without an override of that stream, each override to its own peer. At most
+//! [`MAX_OVERRIDES`] overrides are held. Intervals shorter than the control period are
+//! accepted but can only be served once per tick.
 
 use super::super::params::StreamRates;
+use crate::link::{Destination, PeerId};
+
+/// Per-peer interval overrides held at most (32 peers × a few streams each).
+pub const MAX_OVERRIDES: usize = 128;
 
 /// Message ids of every stream the vehicle can send periodically.
 pub mod id {
@@ -98,10 +105,21 @@ struct Stream {
     next_due: f64,
 }
 
+/// Why a SET_MESSAGE_INTERVAL could not be applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SetError {
+    /// The message is not a stream.
+    NotAStream,
+    /// [`MAX_OVERRIDES`] overrides are held already.
+    Full,
+}
+
 /// The schedule of every stream.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Streams {
     streams: Vec<Stream>,
+    /// (peer, its own schedule of one stream).
+    overrides: Vec<(PeerId, Stream)>,
 }
 
 impl Streams {
@@ -116,7 +134,97 @@ impl Streams {
                 next_due: now,
             })
             .collect();
-        Self { streams }
+        Self {
+            streams,
+            overrides: Vec::new(),
+        }
+    }
+
+    /// SET_MESSAGE_INTERVAL from `peer`: its own interval for `msg` (back to the shared
+    /// default with [`IntervalRequest::Default`]).
+    pub fn set_for(
+        &mut self,
+        peer: PeerId,
+        msg: u32,
+        req: IntervalRequest,
+        now: f64,
+    ) -> Result<(), SetError> {
+        if !self.knows(msg) {
+            return Err(SetError::NotAStream);
+        }
+        let at = self
+            .overrides
+            .iter()
+            .position(|(p, s)| *p == peer && s.msg == msg);
+        let interval = match req {
+            IntervalRequest::Default => {
+                if let Some(i) = at {
+                    self.overrides.remove(i);
+                }
+                return Ok(());
+            }
+            IntervalRequest::Off => None,
+            IntervalRequest::Every(dt) => Some(dt),
+        };
+        let stream = Stream {
+            msg,
+            interval,
+            overridden: true,
+            next_due: now,
+        };
+        match at {
+            Some(i) => self.overrides[i].1 = stream,
+            None if self.overrides.len() >= MAX_OVERRIDES => return Err(SetError::Full),
+            None => self.overrides.push((peer, stream)),
+        }
+        Ok(())
+    }
+
+    /// The interval `peer` gets for `msg`, as GET_MESSAGE_INTERVAL reports it (µs, −1 off,
+    /// 0 not a stream).
+    pub fn interval_us_for(&self, peer: PeerId, msg: u32) -> i32 {
+        match self
+            .overrides
+            .iter()
+            .find(|(p, s)| *p == peer && s.msg == msg)
+        {
+            Some((_, s)) => us(s.interval),
+            None => self.interval_us(msg),
+        }
+    }
+
+    /// The link forgot `peer`: its overrides go with it.
+    pub fn forget(&mut self, peer: PeerId) {
+        self.overrides.retain(|(p, _)| *p != peer);
+    }
+
+    /// The streams due at `now` with where each goes: the default schedule to every peer
+    /// without an override of that stream, each override to its peer.
+    pub fn due_to(&mut self, now: f64) -> Vec<(Destination, u32)> {
+        let mut out: Vec<(Destination, u32)> = self
+            .due(now)
+            .into_iter()
+            .map(|msg| {
+                let except: Vec<PeerId> = self
+                    .overrides
+                    .iter()
+                    .filter(|(_, s)| s.msg == msg)
+                    .map(|(p, _)| *p)
+                    .collect();
+                let dest = if except.is_empty() {
+                    Destination::All
+                } else {
+                    Destination::AllExcept(except)
+                };
+                (dest, msg)
+            })
+            .collect();
+        for (peer, s) in &mut self.overrides {
+            if advance(s, now) {
+                out.push((Destination::Peer(*peer), s.msg));
+            }
+        }
+        out
     }
 
     /// Whether `msg` is a stream at all.
@@ -135,7 +243,8 @@ impl Streams {
         }
     }
 
-    /// Apply SET_MESSAGE_INTERVAL; false if `msg` is not a stream.
+    /// Change the shared schedule of `msg` for every peer without an override; false if
+    /// `msg` is not a stream. (SET_MESSAGE_INTERVAL uses [`Streams::set_for`], per peer.)
     pub fn set(&mut self, msg: u32, req: IntervalRequest, rates: &StreamRates, now: f64) -> bool {
         let Some(s) = self.streams.iter_mut().find(|s| s.msg == msg) else {
             return false;
@@ -163,39 +272,50 @@ impl Streams {
     pub fn interval_us(&self, msg: u32) -> i32 {
         match self.streams.iter().find(|s| s.msg == msg) {
             None => 0,
-            Some(Stream { interval: None, .. }) => -1,
-            Some(Stream {
-                interval: Some(dt), ..
-            }) => (dt * 1e6).round().min(i32::MAX as f64) as i32,
+            Some(s) => us(s.interval),
         }
     }
 
     /// The streams due at `now`, each advanced to its next due time. A stream that fell
     /// more than one interval behind restarts from `now` instead of bursting.
     pub fn due(&mut self, now: f64) -> Vec<u32> {
-        let mut out = Vec::new();
-        for s in &mut self.streams {
-            let Some(dt) = s.interval else { continue };
-            if now + EPS >= s.next_due {
-                out.push(s.msg);
-                s.next_due += dt;
-                if s.next_due + EPS < now {
-                    s.next_due = now + dt;
-                }
-            }
-        }
-        out
+        self.streams
+            .iter_mut()
+            .filter_map(|s| advance(s, now).then_some(s.msg))
+            .collect()
     }
 
-    /// Make `msg` due at `now` (sent on change, e.g. MISSION_CURRENT), keeping its rate.
+    /// Make `msg` due at `now` (sent on change, e.g. MISSION_CURRENT), keeping its rate, for
+    /// every peer (its overrides too).
     pub fn trigger(&mut self, msg: u32, now: f64) {
-        if let Some(s) = self
-            .streams
-            .iter_mut()
-            .find(|s| s.msg == msg && s.interval.is_some())
-        {
-            s.next_due = now;
+        let own = self.overrides.iter_mut().map(|(_, s)| s);
+        for s in self.streams.iter_mut().chain(own) {
+            if s.msg == msg && s.interval.is_some() {
+                s.next_due = now;
+            }
         }
+    }
+}
+
+/// Whether `s` is due at `now`; if so it advances to its next due time (restarting from `now`
+/// instead of bursting when it fell more than one interval behind).
+fn advance(s: &mut Stream, now: f64) -> bool {
+    let Some(dt) = s.interval else { return false };
+    if now + EPS < s.next_due {
+        return false;
+    }
+    s.next_due += dt;
+    if s.next_due + EPS < now {
+        s.next_due = now + dt;
+    }
+    true
+}
+
+/// An interval as GET_MESSAGE_INTERVAL reports it: µs, −1 when off.
+fn us(interval: Option<f64>) -> i32 {
+    match interval {
+        None => -1,
+        Some(dt) => (dt * 1e6).round().min(i32::MAX as f64) as i32,
     }
 }
 
@@ -280,5 +400,42 @@ mod tests {
         assert_eq!(s.due(1.0).iter().filter(|m| **m == id::ATTITUDE).count(), 1);
         assert!(!s.due(1.01).contains(&id::ATTITUDE));
         assert!(s.due(1.05).contains(&id::ATTITUDE));
+    }
+
+    #[test]
+    fn overrides_are_per_peer_and_bounded() {
+        let r = rates();
+        let mut s = Streams::new(&r, 0.0);
+        assert_eq!(
+            s.set_for(7, id::ATTITUDE, IntervalRequest::Off, 0.0),
+            Ok(())
+        );
+        let due = s.due_to(0.0);
+        assert!(due.contains(&(Destination::AllExcept(vec![7]), id::ATTITUDE)));
+        assert!(due.contains(&(Destination::All, id::HEARTBEAT)));
+        assert_eq!(s.interval_us_for(7, id::ATTITUDE), -1);
+        assert_eq!(s.interval_us_for(8, id::ATTITUDE), 50_000);
+        assert_eq!(
+            s.set_for(7, 9999, IntervalRequest::Off, 0.0),
+            Err(SetError::NotAStream)
+        );
+        for p in 0..MAX_OVERRIDES as u64 {
+            let _ = s.set_for(100 + p, id::ATTITUDE, IntervalRequest::Every(1.0), 0.0);
+        }
+        assert_eq!(
+            s.set_for(9, id::ATTITUDE, IntervalRequest::Off, 0.0),
+            Err(SetError::Full)
+        );
+        // Resetting to the default frees the place.
+        assert_eq!(
+            s.set_for(7, id::ATTITUDE, IntervalRequest::Default, 0.0),
+            Ok(())
+        );
+        assert_eq!(
+            s.set_for(9, id::ATTITUDE, IntervalRequest::Off, 0.0),
+            Ok(())
+        );
+        s.forget(9);
+        assert_eq!(s.interval_us_for(9, id::ATTITUDE), 50_000);
     }
 }

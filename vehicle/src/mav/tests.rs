@@ -240,6 +240,20 @@ fn count_id(out: &[(Destination, Outbound)], msg_id: u32) -> usize {
     out.iter().filter(|(_, o)| o.message_id() == msg_id).count()
 }
 
+/// Messages `msg_id` that reach `peer` (to all, to all but others, or to it).
+fn count_to(out: &[(Destination, Outbound)], peer: PeerId, msg_id: u32) -> usize {
+    out.iter()
+        .filter(|(d, o)| {
+            o.message_id() == msg_id
+                && match d {
+                    Destination::All => true,
+                    Destination::AllExcept(except) => !except.contains(&peer),
+                    Destination::Peer(p) => *p == peer,
+                }
+        })
+        .count()
+}
+
 fn setpoint(elev_deg: f64, travel_deg: f64) -> SET_ATTITUDE_TARGET_DATA {
     let q = quaternion_from_euler(Euler {
         roll: elev_deg.to_radians(),
@@ -777,7 +791,11 @@ fn parameter_list_read_and_set() {
 fn message_intervals_are_set_read_and_honoured() {
     let mut h = H::new();
     let out = h.run(10.0, false);
-    assert_eq!(count_id(&out, 30), 200, "ATTITUDE at SR_ATTITUDE = 20 Hz");
+    assert_eq!(
+        count_to(&out, GCS_PEER, 30),
+        200,
+        "ATTITUDE at SR_ATTITUDE = 20 Hz"
+    );
     assert_eq!(count_id(&out, 1), 10);
     assert_eq!(count_id(&out, 436), 5, "CURRENT_MODE at 0.5 Hz");
     assert_eq!(
@@ -789,7 +807,7 @@ fn message_intervals_are_set_read_and_honoured() {
         MavResult::MAV_RESULT_ACCEPTED
     );
     let out = h.run(10.0, false);
-    assert_eq!(count_id(&out, 30), 100);
+    assert_eq!(count_to(&out, GCS_PEER, 30), 100);
     let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
         command: MavCmd::MAV_CMD_GET_MESSAGE_INTERVAL,
         param1: 30.0,
@@ -802,13 +820,13 @@ fn message_intervals_are_set_read_and_honoured() {
         [30.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         0,
     );
-    assert_eq!(count_id(&h.run(2.0, false), 30), 0);
+    assert_eq!(count_to(&h.run(2.0, false), GCS_PEER, 30), 0);
     h.cmd(
         MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
         [30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         0,
     );
-    assert_eq!(count_id(&h.run(1.0, false), 30), 20);
+    assert_eq!(count_to(&h.run(1.0, false), GCS_PEER, 30), 20);
     assert_eq!(
         h.cmd(
             MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
@@ -827,7 +845,7 @@ fn message_intervals_are_set_read_and_honoured() {
     );
     // The SR_ parameter moves the default.
     h.send(param_set("SR_ATTITUDE", 5.0));
-    assert_eq!(count_id(&h.run(2.0, false), 30), 10);
+    assert_eq!(count_to(&h.run(2.0, false), GCS_PEER, 30), 10);
 }
 
 #[test]

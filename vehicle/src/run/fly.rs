@@ -318,6 +318,10 @@ impl Flight {
     }
 
     async fn control_tick(&mut self, now: f64, dt: f64) {
+        let forgotten = self.link.take_forgotten();
+        if !forgotten.is_empty() {
+            self.vehicle.peers_forgotten(&forgotten);
+        }
         if std::mem::take(&mut self.save_due) {
             let out = self.save_params();
             self.send(out).await;
