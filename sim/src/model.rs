@@ -183,6 +183,7 @@ impl Model {
     /// angle-sum formulas with a Taylor series for the small increment (`small_shift`),
     /// accurate to rounding: no libm call at all for increments below [`SMALL_ANGLE`]. Results
     /// differ from libm on every stage in the last bits only.
+    #[inline(always)]
     pub fn rk4_step_trig(&self, x: &State, trig: &Trig, u: &Inputs, h: f64) -> (State, Trig) {
         let (eps, theta) = (x[ELEVATION], x[PITCH]);
         let (x_de, x_dt, x_dp) = (x[3], x[4], x[5]);
