@@ -10,7 +10,7 @@
 //! parameters: Ŵ(0) = 0 by default.
 
 use super::autopilot::{AutopilotConfig, Decoupled};
-use super::{AxisInput, AxisLaw, Controller, FreeGain, Tunable};
+use super::{AxisInput, AxisLaw, Controller, FreeGain, Limits, Tunable};
 use serde::{Deserialize, Serialize};
 
 /// The elevation law, with its two weights Ŵ_ε = [Ŵ_J, Ŵ_G] ≈ [J_ε/L_a, G/L_a].
@@ -254,7 +254,6 @@ impl Tunable for AdaptiveConfig {
 /// What the last `update` did, for the saturation freeze in `applied`.
 #[derive(Debug, Clone, Copy, Default)]
 struct Last {
-    unsaturated: f64,
     weights_before: [f64; 2],
 }
 
@@ -321,7 +320,6 @@ impl AxisLaw for AdaptiveLaw {
         let y = self.regressor(input);
         let v = self.output(&y, s);
         self.last = Last {
-            unsaturated: v,
             weights_before: self.w,
         };
         let step: [f64; 2] = std::array::from_fn(|i| self.w[i] - dt * self.gamma[i] * y[i] * s);
@@ -330,9 +328,9 @@ impl AxisLaw for AdaptiveLaw {
     }
 
     /// Adaptation freeze under saturation (when enabled): restore the weights of before
-    /// this tick's step if the applied value differs from the unsaturated one.
-    fn applied(&mut self, value: f64) {
-        if self.freeze && value != self.last.unsaturated {
+    /// this tick's step whenever the autopilot reports a limit active on this output.
+    fn applied(&mut self, limits: Limits) {
+        if self.freeze && limits.any() {
             self.w = self.last.weights_before;
         }
     }
@@ -429,9 +427,9 @@ mod tests {
         let inp = input(-0.5, 0.0, 0.0, 0.0);
         for _ in 0..1000 {
             let v = law.update(&inp, 0.01);
-            law.applied(v.clamp(-1.0, 1.0));
+            law.applied(Limits::of_saturation(v, 1.0));
         }
-        assert_eq!(law.estimates(), &[0.0, 0.0]);
+        assert!(law.estimates().iter().all(|w| w.abs() < f64::MIN_POSITIVE));
     }
 
     #[test]
@@ -494,7 +492,7 @@ mod tests {
             for mut law in [cfg.elevation_law(), cfg.axis_law(&cfg.pitch), cfg.axis_law(&cfg.travel)] {
                 for &(e, de, acc, eps) in &steps {
                     let v = law.update(&input(e, de, acc, eps), dt);
-                    law.applied(limit.map_or(v, |l| v.clamp(-l, l)));
+                    law.applied(limit.map_or(Limits::FREE, |l| Limits::of_saturation(v, l)));
                     for i in 0..law.n {
                         let w = law.w[i];
                         prop_assert!(w.is_finite() && law.lo[i] <= w && w <= law.hi[i]);

@@ -12,7 +12,7 @@
 //! s = 4.41 N / (K + k̂/φ): the paper's "convergence to zero is not guaranteed".
 
 use super::autopilot::{AutopilotConfig, Decoupled};
-use super::{AxisInput, AxisLaw, Controller, FreeGain, Tunable};
+use super::{AxisInput, AxisLaw, Controller, FreeGain, Limits, Tunable};
 use serde::{Deserialize, Serialize};
 
 /// Settings of one ASMC axis law.
@@ -114,6 +114,10 @@ impl AsmcAxisConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AsmcConfig {
+    /// Undo a tick's change of the switching gain k̂ when it pushed the output further into a
+    /// limit the autopilot reports (the anti-windup of the adaptive gain: while saturated,
+    /// |s| stays large whatever k̂ is, and k̂ would climb to k_max).
+    pub freeze_when_saturated: bool,
     /// Elevation law (v1).
     pub elevation: AsmcAxisConfig,
     /// Pitch law (u2).
@@ -125,6 +129,7 @@ pub struct AsmcConfig {
 impl Default for AsmcConfig {
     fn default() -> Self {
         Self {
+            freeze_when_saturated: true,
             elevation: AsmcAxisConfig {
                 k: 25.0,
                 lambda: 2.0,
@@ -172,9 +177,9 @@ impl AsmcConfig {
         Box::new(Decoupled::new(
             "asmc",
             autopilot,
-            Box::new(AsmcLaw::new(self.elevation.clone())),
-            Box::new(AsmcLaw::new(self.pitch.clone())),
-            Box::new(AsmcLaw::new(self.travel.clone())),
+            Box::new(AsmcLaw::new(self.elevation.clone()).freezing(self.freeze_when_saturated)),
+            Box::new(AsmcLaw::new(self.pitch.clone()).freezing(self.freeze_when_saturated)),
+            Box::new(AsmcLaw::new(self.travel.clone()).freezing(self.freeze_when_saturated)),
         ))
     }
 }
@@ -211,13 +216,28 @@ pub struct AsmcLaw {
     cfg: AsmcAxisConfig,
     /// The adapted switching gain k̂, N.
     gain: f64,
+    /// Freeze k̂ under saturation (see [`AsmcConfig::freeze_when_saturated`]).
+    freeze: bool,
+    /// k̂ before this tick's step and this tick's switch(s), for the freeze.
+    before: (f64, f64),
 }
 
 impl AsmcLaw {
-    /// A law with k̂ = k̂(0).
+    /// A law with k̂ = k̂(0), without the saturation freeze.
     pub fn new(cfg: AsmcAxisConfig) -> Self {
         let gain = cfg.k0;
-        Self { cfg, gain }
+        Self {
+            cfg,
+            gain,
+            freeze: false,
+            before: (gain, 0.0),
+        }
+    }
+
+    /// The same law with the saturation freeze on or off.
+    pub fn freezing(mut self, freeze: bool) -> Self {
+        self.freeze = freeze;
+        self
     }
 
     /// The adapted switching gain k̂, N.
@@ -245,7 +265,9 @@ impl AxisLaw for AsmcLaw {
     /// k̂ ← clamp(k̂ + dt k̄ |s| sgn(|s| − ε_b), k_min, k_max) (explicit Euler).
     fn update(&mut self, input: &AxisInput, dt: f64) -> f64 {
         let s = input.de + self.cfg.lambda * input.e;
-        let v = -self.cfg.k * s - self.gain * self.switch(s);
+        let sw = self.switch(s);
+        let v = -self.cfg.k * s - self.gain * sw;
+        self.before = (self.gain, sw);
         let a = s.abs();
         let direction = if a > self.cfg.dead_zone { 1.0 } else { -1.0 };
         let next = self.gain + dt * self.cfg.k_bar * a * direction;
@@ -255,8 +277,17 @@ impl AxisLaw for AsmcLaw {
         v
     }
 
+    /// The freeze: undo this tick's k̂ step when −Δk̂ · switch(s) pushes into an active limit.
+    fn applied(&mut self, limits: Limits) {
+        let (before, sw) = self.before;
+        if self.freeze && limits.pushed_by(-(self.gain - before) * sw) {
+            self.gain = before;
+        }
+    }
+
     fn reset(&mut self) {
         self.gain = self.cfg.k0;
+        self.before = (self.gain, 0.0);
     }
 
     /// Bumpless transfer as far as one gain allows: k̂ = −(value + K s)/switch(s), within
@@ -265,7 +296,7 @@ impl AxisLaw for AsmcLaw {
         let s = input.de + self.cfg.lambda * input.e;
         let sw = self.switch(s);
         let gain = -(value + self.cfg.k * s) / sw;
-        if sw != 0.0 && gain.is_finite() {
+        if sw.abs() > 0.0 && gain.is_finite() {
             self.gain = gain.clamp(self.cfg.k_min, self.cfg.k_max);
         }
     }
@@ -339,6 +370,22 @@ mod tests {
             law.update(&input(f64::NAN, 0.0), 0.01);
             prop_assert!(law.gain().is_finite());
         }
+    }
+
+    #[test]
+    fn switching_gain_is_frozen_while_it_would_deepen_saturation() {
+        // Far from the surface (s = 0.5 > ε_b) k̂ grows; with the output held at an upper
+        // limit (v = −K s − k̂ sw < 0 here, so growth pushes into a lower limit) it must not.
+        let mut law = AsmcLaw::new(axis(0.0)).freezing(true);
+        law.update(&input(0.1, 0.2), 0.01);
+        law.applied(Limits {
+            upper: false,
+            lower: true,
+        });
+        assert!((law.gain() - 1.0).abs() < 1e-12, "{}", law.gain());
+        law.update(&input(0.1, 0.2), 0.01);
+        law.applied(Limits::FREE);
+        assert!((law.gain() - 1.05).abs() < 1e-12, "{}", law.gain());
     }
 
     #[test]

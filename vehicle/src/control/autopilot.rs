@@ -3,7 +3,7 @@
 //! turns them into the pitch command θ* and the rotor forces F_f, F_b.
 
 use super::reference::SecondOrderFilter;
-use super::{AxisInput, AxisLaw, Controller, ELEVATION, Fault, Observation, Output, PITCH};
+use super::{AxisInput, AxisLaw, Controller, ELEVATION, Fault, Limits, Observation, Output, PITCH};
 use super::{RefPoint, Reference, TRAVEL};
 use serde::{Deserialize, Serialize};
 
@@ -15,7 +15,8 @@ pub struct AutopilotConfig {
     pub signal_limit: f64,
     /// Lower bound used for cos ε in eqs (5)–(6), guarding the division as cos ε → 0.
     pub cos_min: f64,
-    /// Smallest v1 used in θ* (eq. 6), N: guards v1 = 0 and stops θ* flipping with sgn v1.
+    /// Smallest |v1| used in eqs (5)–(6), N, with the sign of v1 kept: guards the division
+    /// in eq. (6) at v1 = 0 (see [`guarded_collective`]).
     pub v1_min: f64,
     /// Limit on the pitch command |θ*|, rad.
     pub pitch_limit: f64,
@@ -41,41 +42,137 @@ impl Default for AutopilotConfig {
     }
 }
 
-/// Eq. (5): u1 = S · √(v1² + v2² / cos² ε), S = sgn v1 (0 when v1 = 0); cos ε ≥ `cos_min`.
-pub fn total_thrust(v1: f64, v2: f64, elevation: f64, cos_min: f64) -> f64 {
-    let c = elevation.cos().max(cos_min);
-    let s = if v1 > 0.0 {
+/// The sign S of eq. (5) with hysteresis: +1 once v1 ≥ `v1_min`, −1 once v1 ≤ −`v1_min`,
+/// else `previous` (the sign in use). Reversing the thrust flips θ* (see
+/// [`unlimited_pitch_command`]); without the band, a v1 hovering about 0 would flip the pitch
+/// command every tick.
+pub fn collective_sign(v1: f64, v1_min: f64, previous: f64) -> f64 {
+    if v1 >= v1_min {
         1.0
-    } else if v1 < 0.0 {
+    } else if v1 <= -v1_min {
+        -1.0
+    } else if previous < 0.0 {
         -1.0
     } else {
-        0.0
-    };
-    s * (v1 * v1 + (v2 / c).powi(2)).sqrt()
-}
-
-/// Eq. (6): θ* = atan(v2 / (v1 cos ε)), with v1 floored at `v1_min` and cos ε at `cos_min`,
-/// limited to ±`limit`.
-pub fn pitch_command(v1: f64, v2: f64, elevation: f64, cfg: &AutopilotConfig) -> f64 {
-    let c = elevation.cos().max(cfg.cos_min);
-    let theta = v2.atan2(v1.max(cfg.v1_min) * c);
-    theta.clamp(-cfg.pitch_limit, cfg.pitch_limit)
-}
-
-/// The v2 the pitch command θ* can realise: eq. (6) solved for v2, v2 = tan θ* · v1 cos ε,
-/// with the same guards. Equal to `v2` unless θ* was clipped at the pitch limit.
-pub fn realisable_travel_input(v1: f64, v2: f64, elevation: f64, cfg: &AutopilotConfig) -> f64 {
-    let theta = pitch_command(v1, v2, elevation, cfg);
-    if theta.abs() < cfg.pitch_limit {
-        v2
-    } else {
-        theta.tan() * v1.max(cfg.v1_min) * elevation.cos().max(cfg.cos_min)
+        1.0
     }
+}
+
+/// The v1 that eqs (5)–(6) realise for the thrust sign `sign` (±1, from [`collective_sign`]):
+/// S · max(S v1, `v1_min`). The floor guards the division in eq. (6); using this one value
+/// with its sign in both equations is what makes them agree.
+pub fn guarded_collective(v1: f64, v1_min: f64, sign: f64) -> f64 {
+    let s = if sign < 0.0 { -1.0 } else { 1.0 };
+    s * (s * v1).max(v1_min)
+}
+
+/// Eq. (5): u1 = S · √(v1² + v2² / cos² ε), S = `sign`, for the guarded v1 of
+/// [`guarded_collective`] and cos ε ≥ `cos_min`.
+pub fn total_thrust(v1: f64, v2: f64, elevation: f64, sign: f64, cfg: &AutopilotConfig) -> f64 {
+    let c = elevation.cos().max(cfg.cos_min);
+    let v1 = guarded_collective(v1, cfg.v1_min, sign);
+    v1.signum() * (v1 * v1 + (v2 / c).powi(2)).sqrt()
+}
+
+/// Eq. (6) before the pitch limit: θ* = atan(v2 / (v1 cos ε)) for the guarded v1 of
+/// [`guarded_collective`], cos ε ≥ `cos_min`.
+///
+/// With the sign of v1 kept, eqs (2), (5) and (6) are consistent for either sign: v1 =
+/// cos θ* u1 and v2 = cos ε sin θ* u1 hold exactly. For v1 < 0 (reverse thrust: a plant that
+/// needs net downward force, or a hard descent) θ* has the sign opposite to v2, since the
+/// tilted thrust then points down; flooring v1 at a positive value there (as this function
+/// once did) kept θ* with v2's sign while u1 < 0 and so produced −v2: positive feedback on
+/// travel.
+pub fn unlimited_pitch_command(
+    v1: f64,
+    v2: f64,
+    elevation: f64,
+    sign: f64,
+    cfg: &AutopilotConfig,
+) -> f64 {
+    let c = elevation.cos().max(cfg.cos_min);
+    (v2 / (guarded_collective(v1, cfg.v1_min, sign) * c)).atan()
+}
+
+/// Eq. (6) limited to ±`pitch_limit` (see [`unlimited_pitch_command`]).
+pub fn pitch_command(v1: f64, v2: f64, elevation: f64, sign: f64, cfg: &AutopilotConfig) -> f64 {
+    unlimited_pitch_command(v1, v2, elevation, sign, cfg).clamp(-cfg.pitch_limit, cfg.pitch_limit)
 }
 
 /// Rotor forces from u1 = F_f + F_b and u2 = F_f − F_b (below eq. 1).
 pub fn rotor_forces(u1: f64, u2: f64) -> (f64, f64) {
     ((u1 + u2) / 2.0, (u1 - u2) / 2.0)
+}
+
+/// Rotor forces clamped to [`lo`, `hi`], with the limits this put on the collective
+/// u1 = F_f + F_b and on the differential u2 = F_f − F_b (the first and second element).
+pub fn clamp_rotors(front: f64, back: f64, lo: f64, hi: f64) -> ((f64, f64), [Limits; 2]) {
+    let (f_hi, f_lo, b_hi, b_lo) = (front > hi, front < lo, back > hi, back < lo);
+    let collective = Limits {
+        upper: f_hi || b_hi,
+        lower: f_lo || b_lo,
+    };
+    let differential = Limits {
+        upper: f_hi || b_lo,
+        lower: f_lo || b_hi,
+    };
+    (
+        (front.clamp(lo, hi), back.clamp(lo, hi)),
+        [collective, differential],
+    )
+}
+
+/// What the autopilot does with one tick's v1, v2, u2 (already saturated at the signal
+/// limit): the pitch command, the rotor forces, and which limits each law met on the way.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Allocation {
+    /// θ* of eq. (6) after the pitch limit, before the command filter, rad.
+    pub pitch_command: f64,
+    /// Rotor forces after their limits, N.
+    pub front: f64,
+    /// Back rotor force, N.
+    pub back: f64,
+    /// Limits met by v1, u2 and v2 (ε, θ, ψ order) in the autopilot (not the signal limit).
+    pub limits: [Limits; 3],
+}
+
+/// Eqs (5)–(6), the pitch limit and the rotor limits, reporting every active limit:
+/// - v1: the floor of [`guarded_collective`] (realised above the requested v1: `lower`,
+///   below: `upper`), and the collective's rotor limits (v1 = cos θ* u1 moves with u1);
+/// - v2: the pitch-command limit (|v2| realised smaller) and the collective's rotor limits
+///   seen through sgn θ* (v2 = cos ε sin θ* u1);
+/// - u2: the differential's rotor limits.
+pub fn allocate(
+    [v1, v2, u2]: [f64; 3],
+    elevation: f64,
+    sign: f64,
+    cfg: &AutopilotConfig,
+) -> Allocation {
+    let theta_free = unlimited_pitch_command(v1, v2, elevation, sign, cfg);
+    let theta = theta_free.clamp(-cfg.pitch_limit, cfg.pitch_limit);
+    let u1 = total_thrust(v1, v2, elevation, sign, cfg);
+    let realised_v1 = guarded_collective(v1, cfg.v1_min, sign);
+    let (f, b) = rotor_forces(u1, u2);
+    let ((front, back), [collective, differential]) =
+        clamp_rotors(f, b, cfg.rotor_min, cfg.rotor_max);
+    let floor = Limits {
+        lower: realised_v1 > v1,
+        upper: realised_v1 < v1,
+    };
+    let pitch_limit = Limits {
+        upper: theta_free.abs() > cfg.pitch_limit && v2 > 0.0,
+        lower: theta_free.abs() > cfg.pitch_limit && v2 < 0.0,
+    };
+    Allocation {
+        pitch_command: theta,
+        front,
+        back,
+        limits: [
+            floor.union(collective),
+            differential,
+            pitch_limit.union(collective.through(theta)),
+        ],
+    }
 }
 
 /// A [`Controller`] made of three [`AxisLaw`]s behind the decoupling autopilot.
@@ -87,6 +184,8 @@ pub struct Decoupled {
     travel: Box<dyn AxisLaw>,
     pitch_filter: SecondOrderFilter,
     last_good: (f64, f64),
+    /// The sign S of eq. (5) in use (hysteresis, see [`collective_sign`]).
+    thrust_sign: f64,
 }
 
 impl std::fmt::Debug for Decoupled {
@@ -115,6 +214,7 @@ impl Decoupled {
             travel,
             pitch_filter: SecondOrderFilter::new(cfg.pitch_filter_omega, 0.0),
             last_good: (0.0, 0.0),
+            thrust_sign: 1.0,
         }
     }
 
@@ -147,33 +247,34 @@ impl Controller for Decoupled {
         let eps = obs.angles[ELEVATION];
         let lim = self.cfg.signal_limit;
         let in_e = axis_input(obs, ELEVATION, reference.elevation);
-        let v1 = saturate(self.elevation.update(&in_e, dt), lim);
+        let raw_v1 = self.elevation.update(&in_e, dt);
+        let v1 = saturate(raw_v1, lim);
         let in_t = axis_input(obs, TRAVEL, reference.travel);
-        let v2 = saturate(self.travel.update(&in_t, dt), lim);
+        let raw_v2 = self.travel.update(&in_t, dt);
+        let v2 = saturate(raw_v2, lim);
 
         // Eq. (6) through the command filter, which also supplies θ̇* and θ̈*.
+        self.thrust_sign = collective_sign(v1, self.cfg.v1_min, self.thrust_sign);
+        let sign = self.thrust_sign;
         self.pitch_filter
-            .set_target(pitch_command(v1, v2, eps, &self.cfg));
+            .set_target(pitch_command(v1, v2, eps, sign, &self.cfg));
         let pitch_ref = self.pitch_filter.step(dt);
         let in_p = axis_input(obs, PITCH, pitch_ref);
-        let u2 = saturate(self.pitch.update(&in_p, dt), lim);
+        let raw_u2 = self.pitch.update(&in_p, dt);
+        let u2 = saturate(raw_u2, lim);
 
-        let u1 = total_thrust(v1, v2, eps, self.cfg.cos_min);
-        let (f, b) = rotor_forces(u1, u2);
-        let (lo, hi) = (self.cfg.rotor_min, self.cfg.rotor_max);
-        let (front, back) = (f.clamp(lo, hi), b.clamp(lo, hi));
-
-        // Anti-windup: each law is told what was really applied after the saturation, the
-        // pitch limit on θ* and the rotor limits (the collective scaled by what survived).
-        let kept = if u1.abs() > 1e-9 {
-            (front + back) / u1
-        } else {
-            1.0
-        };
-        self.elevation.applied(v1 * kept);
-        self.travel
-            .applied(realisable_travel_input(v1, v2, eps, &self.cfg) * kept);
-        self.pitch.applied(front - back);
+        // Eq. (5) and the rotor limits. Anti-windup: each law is told which limits its
+        // output met (signal saturation, the v1 floor, the pitch limit, the rotors).
+        let a = allocate([v1, v2, u2], eps, sign, &self.cfg);
+        let (front, back) = (a.front, a.back);
+        let limits = [
+            Limits::of_saturation(raw_v1, lim).union(a.limits[ELEVATION]),
+            Limits::of_saturation(raw_u2, lim).union(a.limits[PITCH]),
+            Limits::of_saturation(raw_v2, lim).union(a.limits[TRAVEL]),
+        ];
+        self.elevation.applied(limits[ELEVATION]);
+        self.pitch.applied(limits[PITCH]);
+        self.travel.applied(limits[TRAVEL]);
 
         let mut out = Output {
             front,
@@ -184,6 +285,7 @@ impl Controller for Decoupled {
             pitch_ref,
             errors: [in_e.e, in_p.e, in_t.e],
             fault: None,
+            limits,
         };
         if [front, back, v1, v2, u2].iter().all(|v| v.is_finite()) {
             self.last_good = (front, back);
@@ -202,6 +304,7 @@ impl Controller for Decoupled {
         self.pitch.reset();
         self.travel.reset();
         self.pitch_filter.reset(0.0);
+        self.thrust_sign = 1.0;
     }
 
     fn handover(&mut self, last: &Output, obs: &Observation, reference: &Reference) {
@@ -213,6 +316,7 @@ impl Controller for Decoupled {
         self.pitch
             .preset(&axis_input(obs, PITCH, last.pitch_ref), last.u2);
         self.last_good = (last.front, last.back);
+        self.thrust_sign = if last.front + last.back < 0.0 { -1.0 } else { 1.0 };
     }
 
     fn weights(&self) -> Vec<f64> {
@@ -229,40 +333,95 @@ mod tests {
 
     #[test]
     fn thrust_and_pitch_command_invert_eq_2() {
-        // Pick u1, θ, ε; compute v1, v2 by eq. (2); eqs (5)-(6) must give u1 and θ back.
+        // Pick u1, θ, ε; compute v1, v2 by eq. (2); eqs (5)-(6) must give u1 and θ back,
+        // for either sign of u1 (reverse thrust included).
         let cfg = AutopilotConfig::default();
-        for &(u1, theta, eps) in &[(4.4, 0.1, 0.2), (6.0, -0.3, -0.4), (3.0, 0.0, 0.9)] {
+        let cases = [(4.4, 0.1, 0.2), (6.0, -0.3, -0.4), (3.0, 0.0, 0.9), (-4.0, 0.3, 0.1)];
+        for (u1, theta, eps) in cases {
             let v1 = f64::cos(theta) * u1;
             let v2 = f64::cos(eps) * f64::sin(theta) * u1;
-            assert!((total_thrust(v1, v2, eps, cfg.cos_min) - u1).abs() < 1e-12);
-            assert!((pitch_command(v1, v2, eps, &cfg) - theta).abs() < 1e-12);
+            let sign = collective_sign(v1, cfg.v1_min, 1.0);
+            assert!((total_thrust(v1, v2, eps, sign, &cfg) - u1).abs() < 1e-12);
+            assert!((pitch_command(v1, v2, eps, sign, &cfg) - theta).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn reverse_thrust_keeps_travel_feedback_negative() {
+        // The eq. 6 defect: with v1 < 0 the realised v2 = cos ε sin θ* u1 must still have the
+        // sign of the requested v2, down to the floor |v1| = v1_min and at v1 = 0.
+        let cfg = AutopilotConfig::default();
+        for previous in [-1.0, 1.0] {
+            for v1 in [-5.0, -0.6, -0.3, -1e-9, 0.0, 0.2, 4.0] {
+                let sign = collective_sign(v1, cfg.v1_min, previous);
+                for v2 in [-2.0, -0.1, 0.1, 2.0] {
+                    let eps = 0.2;
+                    let u1 = total_thrust(v1, v2, eps, sign, &cfg);
+                    let theta = pitch_command(v1, v2, eps, sign, &cfg);
+                    let realised = eps.cos() * theta.sin() * u1;
+                    assert!(realised * v2 > 0.0, "v1 {v1} v2 {v2}: realised {realised}");
+                    // Inside the pitch limit v1 is realised too (the guarded value).
+                    let free = unlimited_pitch_command(v1, v2, eps, sign, &cfg);
+                    let v1_realised = theta.cos() * u1;
+                    let expected = guarded_collective(v1, cfg.v1_min, sign);
+                    if free.abs() < cfg.pitch_limit {
+                        assert!((v1_realised - expected).abs() < 1e-9, "v1 {v1}: {v1_realised}");
+                    }
+                }
+            }
+        }
+        // Hysteresis: inside the band the sign in use is kept.
+        assert!(collective_sign(-0.3, 0.5, 1.0) > 0.0 && collective_sign(0.3, 0.5, -1.0) < 0.0);
     }
 
     #[test]
     fn guards_keep_outputs_finite() {
         let cfg = AutopilotConfig::default();
         let eps = std::f64::consts::FRAC_PI_2;
-        assert!(total_thrust(1.0, 1.0, eps, cfg.cos_min).is_finite());
-        assert_eq!(total_thrust(0.0, 1.0, 0.0, cfg.cos_min), 0.0);
-        let th = pitch_command(0.0, 5.0, 0.0, &cfg);
+        assert!(total_thrust(1.0, 1.0, eps, 1.0, &cfg).is_finite());
+        assert!((total_thrust(0.0, 0.0, 0.0, 1.0, &cfg) - cfg.v1_min).abs() < 1e-12);
+        let th = pitch_command(0.0, 5.0, 0.0, 1.0, &cfg);
         assert!(th.is_finite() && th.abs() <= cfg.pitch_limit);
-        // A negative v1 does not flip the pitch command.
-        assert!(pitch_command(-1.0, 1.0, 0.0, &cfg) > 0.0);
     }
 
     #[test]
-    fn realisable_travel_input_is_capped_by_the_pitch_limit() {
+    fn saturation_is_reported_by_flags_not_rebuilt_from_rotor_forces() {
+        // The anti-windup defect: (u1 + u2)/2 − (u1 − u2)/2 is not u2 in floating point for
+        // many pairs, and comparing such rebuilt values exactly reported saturation on
+        // ≈ 48 % of the nominal it2 run's pitch ticks. Unlimited rotors: nothing is reported.
         let cfg = AutopilotConfig::default();
-        assert_eq!(realisable_travel_input(4.0, 1.0, 0.1, &cfg), 1.0);
-        let capped = realisable_travel_input(4.0, 50.0, 0.0, &cfg);
-        assert!((capped - cfg.pitch_limit.tan() * 4.0).abs() < 1e-12);
-        assert!(realisable_travel_input(4.0, -50.0, 0.0, &cfg) < 0.0);
+        let mut inexact = 0;
+        for i in 0..1000 {
+            let (v1, v2, u2) = (4.0 + 0.013 * i as f64, 0.3 - 0.0007 * i as f64, 0.1 * (i as f64).sin());
+            let a = allocate([v1, v2, u2], 0.1, 1.0, &cfg);
+            inexact += usize::from((a.front - a.back - u2).abs() > 0.0);
+            assert_eq!(a.limits, [Limits::FREE; 3], "v1 {v1} v2 {v2} u2 {u2}");
+        }
+        assert!(inexact > 100, "the round trip is inexact for many pairs: {inexact}");
+        // Rotor limits: a collective beyond the maximum limits v1 from above; a large u2
+        // pushes the front rotor over its maximum and the back under its minimum.
+        let rig = AutopilotConfig {
+            rotor_min: 0.0,
+            rotor_max: 2.85,
+            ..cfg
+        };
+        let a = allocate([7.0, 0.0, 0.0], 0.0, 1.0, &rig);
+        assert!(a.limits[ELEVATION].upper && !a.limits[ELEVATION].lower);
+        assert!(a.limits[PITCH].upper && a.limits[PITCH].lower);
+        let a = allocate([4.0, 0.0, 5.0], 0.0, 1.0, &rig);
+        assert!(a.limits[PITCH].upper && !a.limits[PITCH].lower);
+        // The pitch limit caps |v2|: upper for v2 > 0, lower for v2 < 0.
+        let a = allocate([4.0, 50.0, 0.0], 0.0, 1.0, &cfg);
+        assert!(a.limits[TRAVEL].upper && !a.limits[TRAVEL].lower);
+        let a = allocate([4.0, -50.0, 0.0], 0.0, 1.0, &cfg);
+        assert!(a.limits[TRAVEL].lower && !a.limits[TRAVEL].upper);
+        // The floor on v1 holds a small positive v1 up.
+        assert!(allocate([0.1, 0.0, 0.0], 0.0, 1.0, &cfg).limits[ELEVATION].lower);
     }
 
     #[test]
     fn rotor_split_sums() {
         let (f, b) = rotor_forces(5.0, 1.0);
-        assert_eq!((f + b, f - b), (5.0, 1.0));
+        assert!((f + b - 5.0).abs() < 1e-15 && (f - b - 1.0).abs() < 1e-15);
     }
 }

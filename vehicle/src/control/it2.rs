@@ -12,7 +12,7 @@
 
 use super::autopilot::{AutopilotConfig, Decoupled};
 use super::fuzzy::{FuzzySystem, InputSets, RuleTable};
-use super::{AxisInput, AxisLaw, Controller, FreeGain, Tunable, lyapunov};
+use super::{AxisInput, AxisLaw, Controller, FreeGain, Limits, Tunable, lyapunov};
 use serde::{Deserialize, Serialize};
 
 /// Settings of one axis of the adaptive IT2 fuzzy controller. An axis table in a gains file
@@ -299,8 +299,6 @@ pub struct It2Law {
     /// The weights before the last adaptation step (for the saturation freeze).
     previous: Vec<f64>,
     phi: Vec<f64>,
-    /// The last unsaturated output.
-    raw: f64,
 }
 
 impl It2Law {
@@ -332,7 +330,6 @@ impl It2Law {
             weights: vec![0.0; n],
             previous: vec![0.0; n],
             phi: vec![0.0; n],
-            raw: 0.0,
         })
     }
 
@@ -362,13 +359,13 @@ impl AxisLaw for It2Law {
         for ((w, g), p) in self.weights.iter_mut().zip(&self.gamma).zip(&self.phi) {
             *w = (*w - dt * g * p * e1).clamp(-lim, lim);
         }
-        self.raw = fuzzy + self.backbone(input);
-        self.raw
+        fuzzy + self.backbone(input)
     }
 
-    fn applied(&mut self, value: f64) {
-        let excess = self.raw - value;
-        if !self.freeze_when_saturated || excess == 0.0 || !excess.is_finite() {
+    /// Weight anti-windup: undo this tick's adaptation step when it moved the fuzzy output
+    /// Φ̂ᵀŴ further into a limit the autopilot reports active.
+    fn applied(&mut self, limits: Limits) {
+        if !self.freeze_when_saturated || !limits.any() {
             return;
         }
         let push: f64 = self
@@ -377,7 +374,7 @@ impl AxisLaw for It2Law {
             .zip(self.weights.iter().zip(&self.previous))
             .map(|(p, (w, w0))| p * (w - w0))
             .sum();
-        if push * excess > 0.0 {
+        if limits.pushed_by(push) {
             self.weights.copy_from_slice(&self.previous);
         }
     }
@@ -452,17 +449,29 @@ mod tests {
     fn adaptation_is_frozen_while_it_would_deepen_saturation() {
         let mut law = It2Law::new(&It2AxisConfig::elevation()).unwrap();
         // Far below the reference the law wants more thrust than can be applied.
-        let raw = law.update(&input(-0.5, 0.0), 0.01);
-        law.applied(raw.min(5.0));
+        let upper = Limits {
+            upper: true,
+            lower: false,
+        };
+        law.update(&input(-0.5, 0.0), 0.01);
+        law.applied(upper);
         assert!(
-            law.weights().iter().all(|w| *w == 0.0),
+            law.weights().iter().all(|w| w.abs() < f64::MIN_POSITIVE),
             "frozen: {:?}",
             law.weights()
         );
+        // A limit on the other side does not stop a step that leaves it.
+        law.update(&input(-0.5, 0.0), 0.01);
+        law.applied(Limits {
+            upper: false,
+            lower: true,
+        });
+        let moved = law.weights().iter().sum::<f64>();
+        assert!(moved > 0.0);
         // Unsaturated, the same step adapts.
-        let raw = law.update(&input(-0.5, 0.0), 0.01);
-        law.applied(raw);
-        assert!(law.weights().iter().sum::<f64>() > 0.0);
+        law.update(&input(-0.5, 0.0), 0.01);
+        law.applied(Limits::FREE);
+        assert!(law.weights().iter().sum::<f64>() > moved);
     }
 
     #[test]

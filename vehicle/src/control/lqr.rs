@@ -11,8 +11,8 @@
 //! K from the discrete-time algebraic Riccati equation of the zero-order-hold model at the
 //! control period, solved in code by the structure-preserving doubling algorithm.
 
-use super::autopilot::{AutopilotConfig, rotor_forces};
-use super::{Controller, ELEVATION, Fault, FreeGain, Observation, Output, PITCH, RefPoint};
+use super::autopilot::{AutopilotConfig, clamp_rotors, rotor_forces};
+use super::{Controller, ELEVATION, Fault, FreeGain, Limits, Observation, Output, PITCH, RefPoint};
 use super::{Reference, TRAVEL, Tunable};
 use heli_sim::HeliParams;
 use nalgebra::{SMatrix, SVector};
@@ -365,7 +365,14 @@ impl Controller for Lqr {
         let cmd = [hover + du1, u2];
         let (f, b) = rotor_forces(cmd[0].clamp(-lim, lim), cmd[1].clamp(-lim, lim));
         let (lo, hi) = (self.autopilot.rotor_min, self.autopilot.rotor_max);
-        let (front, back) = (f.clamp(lo, hi), b.clamp(lo, hi));
+        let ((front, back), rotor_limits) = clamp_rotors(f, b, lo, hi);
+        // Limits active on u1, u2 and θ_ref, reported by flags (never by comparing values
+        // rebuilt from the rotor forces).
+        let limits = [
+            Limits::of_saturation(cmd[0], lim).union(rotor_limits[0]),
+            Limits::of_saturation(cmd[1], lim).union(rotor_limits[1]),
+            Limits::of_saturation(theta_free, plim),
+        ];
         let applied = [front + back, front - back];
         let out = Output {
             front,
@@ -380,24 +387,20 @@ impl Controller for Lqr {
             },
             errors: [dx[0], theta - theta_ref, dx[2]],
             fault: None,
+            limits,
         };
         let finite = [front, back, out.v1, out.v2, out.u2, theta_ref, cmd[0]];
         if !finite.iter().all(|v| v.is_finite()) {
             return self.safe_output(out);
         }
         self.last_good = (front, back);
-        // Excess beyond each limit, and each integral state's effect on u1, u2 and θ_ref.
-        let excess = [
-            cmd[0] - applied[0],
-            cmd[1] - applied[1],
-            theta_free - theta_ref,
-        ];
+        // Each integral state's effect on u1, u2 and θ_ref against the limits active on them.
         let lim_z = self.cfg.integral_limit;
         for (j, e) in [(0, dx[0]), (1, dx[2])] {
             let step = e * dt;
             let k_z = k[(1, 6 + j)] / k[(1, PITCH)];
             let effect = [-k[(0, 6 + j)] * step, -k[(1, 6 + j)] * step, -k_z * step];
-            let pushes = (0..3).any(|i| excess[i] != 0.0 && effect[i] * excess[i] > 0.0);
+            let pushes = (0..3).any(|i| limits[i].pushed_by(effect[i]));
             if !pushes && step.is_finite() {
                 self.integral[j] = (self.integral[j] + step).clamp(-lim_z, lim_z);
             }

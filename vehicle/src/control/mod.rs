@@ -6,6 +6,12 @@
 //! ([`Output`]). The controllers built on the paper's decoupling autopilot (eqs 2–6) only
 //! provide three single-axis laws ([`AxisLaw`]); [`autopilot::Decoupled`] turns them into a
 //! [`Controller`].
+//!
+//! Saturation is reported, never inferred: the autopilot tells each law which limit was active
+//! on its output ([`Limits`]) instead of a value rebuilt from the rotor forces. No derived float
+//! is compared exactly anywhere in this module (clippy's `float_cmp` is enabled for it).
+
+#![warn(clippy::float_cmp)]
 
 pub mod adaptive;
 pub mod asmc;
@@ -66,6 +72,68 @@ pub enum Fault {
     NonFinite,
 }
 
+/// Which limits were active on one axis's output when the autopilot applied it this tick:
+/// `upper` when what was applied is below what the law asked for (a limit from above: the
+/// signal saturation, the pitch-command limit, a rotor at its maximum, ...), `lower` when it
+/// is above. Both may be set at once (e.g. both rotors at their maximum on the differential).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Limits {
+    /// A limit held the output below the law's value.
+    pub upper: bool,
+    /// A limit held the output above the law's value.
+    pub lower: bool,
+}
+
+impl Limits {
+    /// No limit active.
+    pub const FREE: Self = Self {
+        upper: false,
+        lower: false,
+    };
+
+    /// The limits of a symmetric saturation at ±`limit` on `raw`.
+    pub fn of_saturation(raw: f64, limit: f64) -> Self {
+        Self {
+            upper: raw > limit,
+            lower: raw < -limit,
+        }
+    }
+
+    /// Whether any limit is active.
+    pub fn any(self) -> bool {
+        self.upper || self.lower
+    }
+
+    /// Both sets of limits.
+    pub fn union(self, other: Self) -> Self {
+        Self {
+            upper: self.upper || other.upper,
+            lower: self.lower || other.lower,
+        }
+    }
+
+    /// The same limits seen through a factor of sign `sign` (< 0 swaps upper and lower;
+    /// 0 means the output has no effect: no limit).
+    pub fn through(self, sign: f64) -> Self {
+        if sign > 0.0 {
+            self
+        } else if sign < 0.0 {
+            Self {
+                upper: self.lower,
+                lower: self.upper,
+            }
+        } else {
+            Self::FREE
+        }
+    }
+
+    /// Whether changing the law's output by `delta` pushes it further into an active limit
+    /// (the test of conditional integration / adaptation freeze).
+    pub fn pushed_by(self, delta: f64) -> bool {
+        (self.upper && delta > 0.0) || (self.lower && delta < 0.0)
+    }
+}
+
 /// One control tick's result.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Output {
@@ -85,6 +153,8 @@ pub struct Output {
     pub errors: [f64; 3],
     /// Set when the law's output was not usable and the safe output was sent instead.
     pub fault: Option<Fault>,
+    /// Limits active on the outputs of the ε, θ, ψ laws (v1, u2, v2) this tick.
+    pub limits: [Limits; 3],
 }
 
 /// A complete attitude controller: observation and reference in, rotor forces out.
@@ -125,8 +195,9 @@ pub struct AxisInput {
 pub trait AxisLaw: Send {
     /// One control period; returns the unsaturated virtual input, N.
     fn update(&mut self, input: &AxisInput, dt: f64) -> f64;
-    /// Tell the law the value finally applied after saturation (anti-windup hook).
-    fn applied(&mut self, _value: f64) {}
+    /// Tell the law which limits were active on its output this tick (anti-windup hook),
+    /// called after every `update`.
+    fn applied(&mut self, _limits: Limits) {}
     /// Forget integrators and adapted weights.
     fn reset(&mut self);
     /// Bumpless transfer: preset integrators/weights so that the next output for `input`

@@ -6,7 +6,7 @@
 //! axis) has to be found by the integrator, exactly as the paper's PID would have to.
 
 use super::autopilot::{AutopilotConfig, Decoupled};
-use super::{AxisInput, AxisLaw, Controller, FreeGain, Tunable};
+use super::{AxisInput, AxisLaw, Controller, FreeGain, Limits, Tunable};
 use serde::{Deserialize, Serialize};
 
 /// Gains of one PID axis law.
@@ -164,8 +164,8 @@ pub struct PidLaw {
     /// The integral term −K_i ∫e dt itself, N (kept in newtons so that a gain change or a
     /// preset does not bump the output).
     integral: f64,
-    /// The last unsaturated output and the integral term before this tick's step.
-    last: (f64, f64),
+    /// The integral term before this tick's step.
+    before: f64,
 }
 
 impl PidLaw {
@@ -174,7 +174,7 @@ impl PidLaw {
         Self {
             cfg,
             integral: 0.0,
-            last: (0.0, 0.0),
+            before: 0.0,
         }
     }
 
@@ -197,25 +197,22 @@ impl AxisLaw for PidLaw {
     fn update(&mut self, input: &AxisInput, dt: f64) -> f64 {
         let s = input.de + self.cfg.lambda * input.e;
         let v = -self.cfg.k * s + self.integral;
-        self.last = (v, self.integral);
+        self.before = self.integral;
         self.set_integral(self.integral - self.cfg.ki * input.e * dt);
         v
     }
 
-    /// Conditional integration: undo this tick's step if `value` is saturated (differs from
-    /// the unsaturated output) and the step moved the output further beyond the limit.
-    fn applied(&mut self, value: f64) {
-        let (unsat, before) = self.last;
-        let excess = unsat - value;
-        let step = self.integral - before;
-        if excess != 0.0 && step * excess > 0.0 {
-            self.integral = before;
+    /// Conditional integration: undo this tick's step if it moved the output further into
+    /// a limit the autopilot reports active.
+    fn applied(&mut self, limits: Limits) {
+        if limits.pushed_by(self.integral - self.before) {
+            self.integral = self.before;
         }
     }
 
     fn reset(&mut self) {
         self.integral = 0.0;
-        self.last = (0.0, 0.0);
+        self.before = 0.0;
     }
 
     /// Bumpless transfer: I = value + K (ė + λe), so the next output for `input` is `value`
@@ -265,7 +262,7 @@ pub(crate) mod test_loop {
         travel: f64,
         seconds: f64,
     ) -> Run {
-        let mut refgen = ReferenceGenerator::new(&ReferenceConfig { omega_n: 5.0 }, 0.0, 0.0);
+        let mut refgen = ReferenceGenerator::new(&ReferenceConfig::paper(5.0), 0.0, 0.0);
         refgen.set_target(elevation, travel);
         let mut x = [0.0; 6];
         let ticks = (seconds / DT).round() as usize;
@@ -381,7 +378,7 @@ mod tests {
         let mut law = PidLaw::new(cfg);
         // v = −2 (0.5 + 3·0.1) + 0 = −1.6; then I = −5 · 0.1 · 0.01 = −0.005.
         assert!((law.update(&input(0.1, 0.5), 0.01) - (-1.6)).abs() < 1e-12);
-        law.applied(-1.6);
+        law.applied(Limits::FREE);
         assert!((law.integral() - (-0.005)).abs() < 1e-12);
         // Next tick: v = −2 (0 + 3·0.1) − 0.005 = −0.605.
         assert!((law.update(&input(0.1, 0.0), 0.01) - (-0.605)).abs() < 1e-12);
@@ -398,7 +395,7 @@ mod tests {
         let mut saturated_at = None;
         for k in 0..10_000 {
             let v = law.update(&input(0.05, -0.2), 0.01);
-            law.applied(v.clamp(-limit, limit));
+            law.applied(Limits::of_saturation(v, limit));
             if v < -limit && saturated_at.is_none() {
                 saturated_at = Some((k, law.integral()));
             }
@@ -415,14 +412,14 @@ mod tests {
         // The hard limit bounds it even without saturation feedback.
         let mut law = PidLaw::new(cfg.clone());
         for _ in 0..10_000 {
-            let v = law.update(&input(1.0, 0.0), 0.01);
-            law.applied(v);
+            law.update(&input(1.0, 0.0), 0.01);
+            law.applied(Limits::FREE);
         }
-        assert_eq!(law.integral(), -cfg.integral_limit);
+        assert!((law.integral() + cfg.integral_limit).abs() < 1e-12);
         // Leaving saturation in the other direction integrates again.
         let before = law.integral();
-        let v = law.update(&input(-0.01, 0.0), 0.01);
-        law.applied(v);
+        law.update(&input(-0.01, 0.0), 0.01);
+        law.applied(Limits::FREE);
         assert!(law.integral() > before);
     }
 
