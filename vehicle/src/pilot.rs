@@ -117,7 +117,7 @@ impl Pilot {
         let mut next = registry::build(name, &gains)?;
         next.handover(&self.last, &self.last_obs, &self.reference.output());
         self.controller = next;
-        self.reference.set_omega(gains.reference.omega_n);
+        self.reference.set_config(&gains.reference);
         self.estimator = RateEstimator::new(gains.estimator);
         self.gains = gains;
         Ok(())

@@ -7,6 +7,7 @@ use anyhow::Context as _;
 use heli_sim::{Profile, Scenario};
 use heli_vehicle::control::registry::CONTROLLERS;
 use heli_vehicle::eval::matrix::{Cell, Matrix};
+use heli_vehicle::eval::run::ReferenceKind;
 use heli_vehicle::eval::{plot, series, table};
 use rayon::prelude::*;
 use std::io::Write as _;
@@ -35,6 +36,12 @@ pub struct Args {
     /// Print one JSON object {"rows": [...]} on stdout instead of the table
     #[arg(long)]
     pub json: bool,
+    /// Reference flown: `paper` (the paper's ω_n filter, unlimited: the reproduction, listed
+    /// under the profile's name) or `flight` (acceleration and jerk limited to what the
+    /// profile allows, as the vehicle flies it: listed as `<profile>+flight`); repeat for both
+    /// [default: both]
+    #[arg(long = "reference", value_name = "R", value_parser = ["paper", "flight"])]
+    pub references: Vec<String>,
     /// Sensor-noise seed (the same for every run)
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub seed: u64,
@@ -56,14 +63,28 @@ pub fn matrix(args: &Args) -> anyhow::Result<Matrix> {
     } else {
         args.profiles.clone()
     };
-    m.profiles = names
-        .iter()
-        .map(|p| {
-            let profile = Profile::resolve(p).with_context(|| format!("--profile {p}"))?;
-            let gains = gains_under(&file, &profile.name);
-            Ok((profile, gains))
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let kinds: Vec<ReferenceKind> = if args.references.is_empty() {
+        ReferenceKind::BOTH.to_vec()
+    } else {
+        let mut k: Vec<ReferenceKind> = Vec::new();
+        for r in &args.references {
+            let kind = ReferenceKind::parse(r).with_context(|| format!("--reference {r}"))?;
+            if !k.contains(&kind) {
+                k.push(kind);
+            }
+        }
+        k
+    };
+    m.profiles = Vec::new();
+    for p in &names {
+        let profile = Profile::resolve(p).with_context(|| format!("--profile {p}"))?;
+        let gains = gains_under(&file, &profile.name);
+        for kind in &kinds {
+            let mut labelled = profile.clone();
+            labelled.name = kind.label(&profile.name);
+            m.profiles.push((labelled, kind.apply(&gains)));
+        }
+    }
     if !args.controllers.is_empty() {
         m.controllers = dedup(&args.controllers);
     }
@@ -104,6 +125,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         writeln!(stdout, "{}", table::to_json(&rows)?)?;
     } else {
         write!(stdout, "{}", table::render(&rows))?;
+        writeln!(
+            stdout,
+            "\nReferences: <profile> = the paper's (ω_n filter, unlimited); <profile>+flight = \
+             acceleration and jerk limited to what the profile allows (what the vehicle flies)."
+        )?;
     }
     stdout.flush()?;
     Ok(())

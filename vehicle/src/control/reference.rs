@@ -1,7 +1,9 @@
-//! The reference generator: set-point steps shaped by a critically damped second-order
-//! filter (the paper's Figure 3, ω_n = 5 rad/s), giving x*, ẋ*, ẍ*.
+//! The reference generator: set-point steps shaped into x*, ẋ*, ẍ*, either by the paper's
+//! critically damped second-order filter (Figure 3, ω_n = 5 rad/s: the reproduction) or, in
+//! flight, by a shaper that also limits the acceleration and the jerk to what the helicopter
+//! can follow ([`LimitedShaper`], limits from [`FlightLimits::derive`]).
 //!
-//! The same filter, faster, smooths the autopilot's pitch command θ* (eq. 6).
+//! The second-order filter, faster, also smooths the autopilot's pitch command θ* (eq. 6).
 
 use super::RefPoint;
 use serde::{Deserialize, Serialize};
@@ -76,17 +78,252 @@ impl SecondOrderFilter {
     }
 }
 
+/// The `sqrt_controller` of nested trajectory shapers: a rate command that reaches `error`
+/// = 0 with at most `limit` of the next derivative: linear (gain `k`) near zero, √(2 limit
+/// |error|) beyond, continuous where they meet.
+fn sqrt_controller(error: f64, k: f64, limit: f64) -> f64 {
+    let linear = limit / (k * k);
+    if error.abs() <= linear || !limit.is_finite() {
+        k * error
+    } else {
+        error.signum() * (2.0 * limit * (error.abs() - linear / 2.0)).sqrt()
+    }
+}
+
+/// A set-point shaper whose output stays within an acceleration and a jerk limit, without
+/// overshoot, in two stages:
+/// 1. an acceleration-limited path x₁: position error → velocity command (a `sqrt_controller`
+///    braking at 70 % of the limit), velocity error → acceleration (gain 2ω, clamped to the
+///    limit), integrated exactly over the tick;
+/// 2. x* = x₁ through a critically damped second-order filter of ω₂ = j_max / (0.6 a_max),
+///    discretised exactly for x₁ linear over the tick. Its impulse response is non-negative,
+///    so |ẍ*| ≤ a_max and x* never passes a set-point x₁ does not pass; and x₁'s acceleration
+///    swings by at most 2 a_max, which the filter spreads at most at 2 a_max ω₂ / e ≈ 0.74 a_max
+///    ω₂ < j_max.
+///
+/// For small steps stage 1 is the paper's linear law (ẍ = ω² (r − x) − 2ω ẋ: gains ω/2, 2ω).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitedShaper {
+    omega: f64,
+    acc_max: f64,
+    omega_jerk: f64,
+    /// Stage 1: position and velocity of the acceleration-limited path.
+    path: (f64, f64),
+    /// Stage 2: position and velocity of the output.
+    pos: f64,
+    vel: f64,
+    acc: f64,
+    target: f64,
+}
+
+/// Share of the acceleration limit stage 1 brakes with (the rest absorbs its velocity loop's
+/// lag, so that it does not overshoot).
+const BRAKING: f64 = 0.7;
+/// ω₂ = j_max / (JERK_SHARE a_max) (see [`LimitedShaper`]; 0.74 would use the whole bound).
+const JERK_SHARE: f64 = 0.6;
+
+impl LimitedShaper {
+    /// At rest at `initial`, natural frequency `omega`, limits `acc_max` (rad/s²) and
+    /// `jerk_max` (rad/s³), both > 0.
+    pub fn new(omega: f64, acc_max: f64, jerk_max: f64, initial: f64) -> Self {
+        Self {
+            omega,
+            acc_max,
+            omega_jerk: jerk_max / (JERK_SHARE * acc_max),
+            path: (initial, 0.0),
+            pos: initial,
+            vel: 0.0,
+            acc: 0.0,
+            target: initial,
+        }
+    }
+
+    /// The present output.
+    pub fn output(&self) -> RefPoint {
+        RefPoint {
+            pos: self.pos,
+            vel: self.vel,
+            acc: self.acc,
+        }
+    }
+
+    /// Advance by `dt` seconds.
+    pub fn step(&mut self, dt: f64) -> RefPoint {
+        let (w, a) = (self.omega, self.acc_max);
+        let (x0, v0) = self.path;
+        let vel_cmd = sqrt_controller(self.target - x0, w / 2.0, BRAKING * a);
+        let acc = (2.0 * w * (vel_cmd - v0)).clamp(-a, a);
+        let x1 = x0 + v0 * dt + acc * dt * dt / 2.0;
+        self.path = (x1, v0 + acc * dt);
+        // Stage 2, exact for the ramp input x0 + r t: y − (x(t) − 2r/ω₂) decays as
+        // (A + B t) e^{−ω₂ t}.
+        let w2 = self.omega_jerk;
+        let r = (x1 - x0) / dt;
+        let a0 = self.pos - (x0 - 2.0 * r / w2);
+        let b0 = self.vel - r + w2 * a0;
+        let decay = (-w2 * dt).exp();
+        self.pos = x1 - 2.0 * r / w2 + (a0 + b0 * dt) * decay;
+        self.vel = r + (b0 - w2 * (a0 + b0 * dt)) * decay;
+        self.acc = w2 * w2 * (x1 - self.pos) - 2.0 * w2 * self.vel;
+        self.output()
+    }
+}
+
+/// Acceleration and jerk limits of the flight reference, per axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlightLimits {
+    /// Largest |ε̈*|, rad/s².
+    pub elevation_acc: f64,
+    /// Largest |ε⃛*|, rad/s³.
+    pub elevation_jerk: f64,
+    /// Largest |ψ̈*|, rad/s².
+    pub travel_acc: f64,
+    /// Largest |ψ⃛*|, rad/s³.
+    pub travel_jerk: f64,
+}
+
+/// The share of each physical limit the flight reference may use (the rest is left to the
+/// feedback: disturbances, model error, the controllers' own transients).
+pub const FLIGHT_MARGIN: f64 = 0.7;
+
+impl FlightLimits {
+    /// The limits a helicopter of `model` can follow with the autopilot limits `ap`
+    /// (signal saturation, pitch-command limit, rotor limits), with [`FLIGHT_MARGIN`]:
+    /// - travel: the tilt θ_t = margin · min(θ*_max, acos(v1_h / u1_max)) at hover
+    ///   (v1_h = −G/L_a, u1_max = 90 % of both rotors' maximum, 10 % kept for the pitch),
+    ///   ψ̈ = (L_a/J_ψ) v1_h tan θ_t (eq. 3b with v2 = v1 tan θ);
+    /// - elevation: margin · (L_a/J_ε) · the smaller of the collective's headroom above hover
+    ///   at that tilt (min(signal limit, u1_max cos θ_t) − v1_h) and below it (v1_h − 0.2 v1_h,
+    ///   so v1 stays positive and the thrust never reverses);
+    /// - jerk: the travel acceleration is reached no faster than twice the time the pitch
+    ///   needs to swing to θ_t and stop at the largest u2 left at hover (bang-bang:
+    ///   2 √(θ_t J_θ / (L_h u2_max))); the elevation's in 4 rotor lags + 0.1 s.
+    pub fn derive(model: &heli_sim::HeliParams, ap: &super::autopilot::AutopilotConfig, rotor_lag: f64) -> Self {
+        let v1_h = (-model.gravity_torque() / model.l_a).max(ap.v1_min);
+        let u1_max = 2.0 * ap.rotor_max * 0.9;
+        let tilt_rotors = if u1_max.is_finite() && u1_max > v1_h {
+            (v1_h / u1_max).acos()
+        } else if u1_max.is_finite() {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+        let tilt = FLIGHT_MARGIN * ap.pitch_limit.min(tilt_rotors);
+        let travel_acc = model.l_a / model.j_travel * (v1_h * tilt.tan()).min(ap.signal_limit);
+        let up = ap.signal_limit.min(u1_max * tilt.cos()) - v1_h;
+        let down = 0.8 * v1_h;
+        let elevation_acc = FLIGHT_MARGIN * model.l_a / model.j_elevation * up.min(down).max(0.0);
+        let u2_max = ap.signal_limit.min(2.0 * (ap.rotor_max - v1_h / 2.0)).max(1e-3);
+        let swing = 2.0 * (tilt * model.j_pitch / (model.l_h * u2_max)).sqrt();
+        Self {
+            elevation_acc,
+            elevation_jerk: elevation_acc / (4.0 * rotor_lag + 0.1),
+            travel_acc,
+            travel_jerk: travel_acc / (2.0 * swing),
+        }
+    }
+}
+
+impl Default for FlightLimits {
+    /// The limits of Table 1's helicopter with the default (paper) autopilot limits.
+    fn default() -> Self {
+        Self::derive(
+            &heli_sim::HeliParams::default(),
+            &super::autopilot::AutopilotConfig::default(),
+            0.0,
+        )
+    }
+}
+
 /// Settings of the reference generator.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReferenceConfig {
     /// Natural frequency ω_n of the critically damped reference filter, rad/s (Table 2: 5).
     pub omega_n: f64,
+    /// Shape the set-points within these limits (the flight reference); `None` (absent from
+    /// a gains file) is the paper's unlimited filter.
+    pub limits: Option<FlightLimits>,
 }
 
 impl Default for ReferenceConfig {
+    /// The flight reference of Table 1's helicopter under the paper's limits.
     fn default() -> Self {
-        Self { omega_n: 5.0 }
+        Self {
+            omega_n: 5.0,
+            limits: Some(FlightLimits::default()),
+        }
+    }
+}
+
+impl ReferenceConfig {
+    /// The paper's reference: the unlimited critically damped filter at `omega_n`.
+    pub fn paper(omega_n: f64) -> Self {
+        Self {
+            omega_n,
+            limits: None,
+        }
+    }
+
+    /// "paper (ω_n = 5)" or "flight": which reference this is, for tables and logs.
+    pub fn label(&self) -> &'static str {
+        if self.limits.is_some() {
+            "flight"
+        } else {
+            "paper"
+        }
+    }
+}
+
+/// One axis's shaper: the paper's filter or the limited one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Shaper {
+    Paper(SecondOrderFilter),
+    Limited(LimitedShaper),
+}
+
+impl Shaper {
+    fn new(omega: f64, limits: Option<(f64, f64)>, initial: f64) -> Self {
+        match limits {
+            Some((acc, jerk)) => Self::Limited(LimitedShaper::new(omega, acc, jerk, initial)),
+            None => Self::Paper(SecondOrderFilter::new(omega, initial)),
+        }
+    }
+
+    fn set_target(&mut self, target: f64) {
+        match self {
+            Self::Paper(f) => f.set_target(target),
+            Self::Limited(f) => f.target = target,
+        }
+    }
+
+    fn target(&self) -> f64 {
+        match self {
+            Self::Paper(f) => f.target(),
+            Self::Limited(f) => f.target,
+        }
+    }
+
+    fn set_omega(&mut self, omega: f64) {
+        match self {
+            Self::Paper(f) => f.set_omega(omega),
+            Self::Limited(f) => f.omega = omega,
+        }
+    }
+
+    fn output(&self) -> RefPoint {
+        match self {
+            Self::Paper(f) => f.output(),
+            Self::Limited(f) => f.output(),
+        }
+    }
+
+    fn step(&mut self, dt: f64) -> RefPoint {
+        match self {
+            Self::Paper(f) => f.step(dt),
+            Self::Limited(f) => f.step(dt),
+        }
     }
 }
 
@@ -105,8 +342,8 @@ pub struct SetpointStep {
 /// ε* and ψ* generators fed by a sequence of timed set-point steps.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReferenceGenerator {
-    elevation: SecondOrderFilter,
-    travel: SecondOrderFilter,
+    elevation: Shaper,
+    travel: Shaper,
     steps: Vec<SetpointStep>,
     next: usize,
 }
@@ -115,9 +352,18 @@ impl ReferenceGenerator {
     /// Start at rest at the given angles with a (possibly empty) schedule of steps,
     /// which is sorted by time.
     pub fn new(config: &ReferenceConfig, elevation: f64, travel: f64) -> Self {
+        let l = config.limits;
         Self {
-            elevation: SecondOrderFilter::new(config.omega_n, elevation),
-            travel: SecondOrderFilter::new(config.omega_n, travel),
+            elevation: Shaper::new(
+                config.omega_n,
+                l.map(|l| (l.elevation_acc, l.elevation_jerk)),
+                elevation,
+            ),
+            travel: Shaper::new(
+                config.omega_n,
+                l.map(|l| (l.travel_acc, l.travel_jerk)),
+                travel,
+            ),
             steps: Vec::new(),
             next: 0,
         }
@@ -146,6 +392,26 @@ impl ReferenceGenerator {
     pub fn set_omega(&mut self, omega_n: f64) {
         self.elevation.set_omega(omega_n);
         self.travel.set_omega(omega_n);
+    }
+
+    /// New settings (ω_n, limits), continuing from the present position and rate of each
+    /// axis towards the same targets.
+    pub fn set_config(&mut self, config: &ReferenceConfig) {
+        let l = config.limits;
+        let axes = [
+            (&mut self.elevation, l.map(|l| (l.elevation_acc, l.elevation_jerk))),
+            (&mut self.travel, l.map(|l| (l.travel_acc, l.travel_jerk))),
+        ];
+        for (shaper, limits) in axes {
+            let (now, target) = (shaper.output(), shaper.target());
+            let mut next = Shaper::new(config.omega_n, limits, now.pos);
+            match &mut next {
+                Shaper::Paper(f) => f.vel = now.vel,
+                Shaper::Limited(f) => (f.path.1, f.vel) = (now.vel, now.vel),
+            }
+            next.set_target(target);
+            *shaper = next;
+        }
     }
 
     /// Present reference without advancing time.
@@ -197,6 +463,67 @@ mod tests {
             let out = f.step(0.01);
             assert!(out.pos <= 1.0 + 1e-12 && out.pos >= 0.0);
         }
+    }
+
+    #[test]
+    fn flight_reference_stays_within_its_limits_and_does_not_overshoot() {
+        for (acc, jerk) in [(3.1, 7.5), (1.0, 0.95), (0.18, 1.8)] {
+            for step in [0.01, 0.1, 0.5, 1.0, 2.1, -1.5] {
+                let mut f = LimitedShaper::new(5.0, acc, jerk, 0.0);
+                f.target = step;
+                let mut last = f.output();
+                let mut settled = None;
+                for k in 0..6000 {
+                    let out = f.step(0.01);
+                    assert!(out.acc.abs() <= acc * (1.0 + 1e-9), "{acc} {step}: {out:?}");
+                    assert!((out.acc - last.acc).abs() <= jerk * 0.01 * (1.0 + 1e-9));
+                    let overshoot = out.pos * step.signum() - step.abs();
+                    assert!(overshoot < 1e-9, "{step} a {acc} j {jerk}: {out:?}");
+                    if settled.is_none() && (out.pos - step).abs() < 0.01 {
+                        settled = Some(k);
+                    }
+                    last = out;
+                }
+                assert!((last.pos - step).abs() < 1e-6, "{step}: {last:?}");
+                eprintln!("a {acc} j {jerk} step {step}: within 0.01 after {settled:?} ticks");
+            }
+        }
+    }
+
+    #[test]
+    fn limited_shaper_is_the_paper_filter_for_small_steps() {
+        // Far inside the limits (and with a fast jerk stage) both follow ẍ = ω² (r − x) − 2ω ẋ.
+        let mut a = SecondOrderFilter::new(5.0, 0.0);
+        let mut b = LimitedShaper::new(5.0, 1e6, 1e9, 0.0);
+        a.set_target(1e-3);
+        b.target = 1e-3;
+        for _ in 0..200 {
+            let (x, y) = (a.step(0.01), b.step(0.01));
+            assert!((x.pos - y.pos).abs() < 2e-5, "{x:?} {y:?}");
+        }
+    }
+
+    #[test]
+    fn flight_limits_follow_the_profile() {
+        use crate::control::autopilot::AutopilotConfig;
+        let model = heli_sim::HeliParams::default();
+        let paper = FlightLimits::derive(&model, &AutopilotConfig::default(), 0.0);
+        let rig = FlightLimits::derive(
+            &model,
+            &AutopilotConfig {
+                signal_limit: 5.7,
+                pitch_limit: 0.9 * 0.5585,
+                rotor_min: -2.85,
+                rotor_max: 2.85,
+                ..Default::default()
+            },
+            0.0,
+        );
+        eprintln!("paper {paper:?}\nrig {rig:?}");
+        // Within what the pitch limit allows at hover thrust (≈ 7 rad/s² on paper).
+        assert!(paper.travel_acc > 1.0 && paper.travel_acc < 7.0);
+        assert!(rig.travel_acc < paper.travel_acc && rig.elevation_acc < paper.elevation_acc);
+        assert!(rig.elevation_acc > 0.0);
     }
 
     #[test]

@@ -6,7 +6,7 @@ use super::metrics::{
     Metrics, MetricsAccumulator, MetricsConfig, TickSignals, acceleration_disturbance,
     reference_pitch,
 };
-use crate::control::reference::SetpointStep;
+use crate::control::reference::{FlightLimits, SetpointStep};
 use crate::control::registry::Gains;
 use crate::pilot::Pilot;
 use crate::plant::{Plant, SimPlant};
@@ -32,6 +32,12 @@ pub struct RunSpec<'a> {
     pub rate_hz: f64,
     /// Keep the per-tick time series.
     pub record: bool,
+    /// Factor on the rotor forces the plant receives (1: none): a loss or excess of loop
+    /// gain, for the tuner's margin tests.
+    pub loop_gain: f64,
+    /// Control periods by which the rotor commands reach the plant late (0: none), for the
+    /// tuner's delay-margin test.
+    pub extra_delay: usize,
 }
 
 impl<'a> RunSpec<'a> {
@@ -51,6 +57,8 @@ impl<'a> RunSpec<'a> {
             seed: 0,
             rate_hz: 100.0,
             record: false,
+            loop_gain: 1.0,
+            extra_delay: 0,
         }
     }
 }
@@ -74,6 +82,18 @@ pub struct Sample {
     pub weights: Vec<f64>,
 }
 
+/// Figures of a run the tuner's penalties need beyond [`Metrics`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunExtras {
+    /// Largest |θ| over the run, rad.
+    pub max_pitch: f64,
+    /// The autopilot's pitch-command limit in force (the envelope), rad.
+    pub pitch_envelope: f64,
+    /// Share of the control periods on which some limit was active on a law's output
+    /// (saturation, pitch-command limit, rotor limits), 0…1.
+    pub saturated: f64,
+}
+
 /// The outcome of a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunResult {
@@ -85,7 +105,9 @@ pub struct RunResult {
 
 /// The autopilot limits a vehicle flying this profile would be configured with: the
 /// profile's control-signal saturation and rotor limits, and a pitch command kept 10 % inside
-/// the pitch stops where there are stops.
+/// the pitch stops where there are stops; and, when the gains fly the flight reference, its
+/// acceleration and jerk limits derived from Table 1's model and those autopilot limits
+/// ([`FlightLimits::derive`]). Gains flying the paper's reference (no limits) keep it.
 pub fn gains_for_profile(gains: &Gains, profile: &Profile) -> Gains {
     let mut g = gains.clone();
     g.autopilot.signal_limit = profile.control_limit;
@@ -95,11 +117,67 @@ pub fn gains_for_profile(gains: &Gains, profile: &Profile) -> Gains {
         let stop = (-stops.pitch_min).min(stops.pitch_max);
         g.autopilot.pitch_limit = g.autopilot.pitch_limit.min(0.9 * stop);
     }
+    if g.reference.limits.is_some() {
+        g.reference.limits = Some(FlightLimits::derive(
+            &HeliParams::default(),
+            &g.autopilot,
+            profile.rotors.lag_tau,
+        ));
+    }
     g
+}
+
+/// Which reference a run flies: the paper's (ω_n = 5, unlimited: the reproduction) or the
+/// flight reference (acceleration and jerk limited to what the profile allows).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReferenceKind {
+    /// The paper's critically damped filter, unlimited.
+    Paper,
+    /// The limited flight reference the vehicle flies.
+    Flight,
+}
+
+impl ReferenceKind {
+    /// Both, paper first.
+    pub const BOTH: [Self; 2] = [Self::Paper, Self::Flight];
+
+    /// `gains` set to fly this reference (the flight limits are derived per profile by
+    /// [`gains_for_profile`]).
+    pub fn apply(self, gains: &Gains) -> Gains {
+        let mut g = gains.clone();
+        g.reference.limits = match self {
+            Self::Paper => None,
+            Self::Flight => Some(g.reference.limits.unwrap_or_default()),
+        };
+        g
+    }
+
+    /// The name of a profile flown with this reference in tables: the profile's own name for
+    /// the paper's reference (Table 3 compares against it), `<profile>+flight` otherwise.
+    pub fn label(self, profile: &str) -> String {
+        match self {
+            Self::Paper => profile.to_string(),
+            Self::Flight => format!("{profile}+flight"),
+        }
+    }
+
+    /// Parse `paper` or `flight`.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "paper" => Some(Self::Paper),
+            "flight" => Some(Self::Flight),
+            _ => None,
+        }
+    }
 }
 
 /// Fly the spec. Errors only for specs that cannot start (bad profile, unknown controller).
 pub fn run(spec: &RunSpec<'_>) -> anyhow::Result<RunResult> {
+    run_with_extras(spec).map(|(r, _)| r)
+}
+
+/// [`run`], also returning the figures the tuner's penalties need.
+pub fn run_with_extras(spec: &RunSpec<'_>) -> anyhow::Result<(RunResult, RunExtras)> {
     let dt = 1.0 / spec.rate_hz;
     let mut plant = SimPlant::for_scenario(spec.profile, spec.scenario, &spec.nominal, spec.seed)?;
     let first = plant.measure();
@@ -114,14 +192,22 @@ pub fn run(spec: &RunSpec<'_>) -> anyhow::Result<RunResult> {
         })
         .collect();
     let gains = gains_for_profile(spec.gains, spec.profile);
+    let pitch_envelope = gains.autopilot.pitch_limit;
     let mut pilot = Pilot::new(spec.controller, gains, &first)?.with_schedule(schedule);
     let ticks = (spec.scenario.duration * spec.rate_hz).round() as usize;
     let mut acc = MetricsAccumulator::new(MetricsConfig::default(), spec.scenario.duration);
     let mut samples = Vec::with_capacity(if spec.record { ticks } else { 0 });
     let mut m = first;
     let params = *plant.simulator().params();
+    let mut extras = RunExtras {
+        pitch_envelope,
+        ..Default::default()
+    };
+    let mut saturated_ticks = 0usize;
+    let mut late = std::collections::VecDeque::with_capacity(spec.extra_delay + 1);
     for _ in 0..ticks {
         let out = pilot.tick(&m, dt);
+        saturated_ticks += usize::from(out.limits.iter().any(|l| l.any()));
         let truth = *plant.simulator().state();
         let reference = pilot.reference();
         // e_θ against the one pitch the reference needs on this plant, not this
@@ -144,6 +230,7 @@ pub fn run(spec: &RunSpec<'_>) -> anyhow::Result<RunResult> {
             fault: out.fault.is_some(),
         };
         acc.add(&signals, dt);
+        extras.max_pitch = extras.max_pitch.max(truth[1].abs());
         if spec.record {
             samples.push(Sample {
                 t: m.t,
@@ -155,11 +242,21 @@ pub fn run(spec: &RunSpec<'_>) -> anyhow::Result<RunResult> {
                 weights: pilot.weights(),
             });
         }
-        plant.step(out.front, out.back, dt);
+        late.push_back((out.front * spec.loop_gain, out.back * spec.loop_gain));
+        let (front, back) = if late.len() > spec.extra_delay {
+            late.pop_front().unwrap_or_default()
+        } else {
+            (0.0, 0.0) // the rotors at rest until the first delayed command arrives
+        };
+        plant.step(front, back, dt);
         m = plant.measure();
     }
-    Ok(RunResult {
-        metrics: acc.finish(),
-        samples,
-    })
+    extras.saturated = saturated_ticks as f64 / ticks.max(1) as f64;
+    Ok((
+        RunResult {
+            metrics: acc.finish(),
+            samples,
+        },
+        extras,
+    ))
 }

@@ -290,6 +290,21 @@ fn build() -> Vec<ParamDef> {
         50.0,
         "reference filter natural frequency omega_n (Fig. 3)",
     ));
+    for (name, path, unit, what) in [
+        ("REF_ACC_E", "elevation_acc", "rad/s^2", "elevation acceleration"),
+        ("REF_JERK_E", "elevation_jerk", "rad/s^3", "elevation jerk"),
+        ("REF_ACC_T", "travel_acc", "rad/s^2", "travel acceleration"),
+        ("REF_JERK_T", "travel_jerk", "rad/s^3", "travel jerk"),
+    ] {
+        t.push(gain(
+            name,
+            &format!("reference.limits.{path}"),
+            unit,
+            0.001,
+            1000.0,
+            &format!("flight reference: largest {what} (derived from the profile at start)"),
+        ));
+    }
     t.push(gain(
         "AP_SIG_LIM",
         "autopilot.signal_limit",
