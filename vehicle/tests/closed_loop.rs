@@ -70,3 +70,78 @@ fn runs_are_deterministic() {
     let b = fly("it2", "disturbance", "rig");
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
 }
+
+#[test]
+fn travel_stays_controlled_when_the_plant_needs_reverse_thrust() {
+    // The eq. 6 defect: a light counterweight makes G = g (M_h L_a − M_w L_w) > 0, so holding
+    // the elevation needs v1 ≈ −G/L_a < 0. Eq. 6 with v1 floored at a positive value kept θ*
+    // with v2's sign while u1 < 0 (S = sgn v1): travel feedback turned positive and ran away.
+    let scenario = Scenario::builtin("nominal").expect("built-in scenario");
+    let profile = Profile::builtin("paper").expect("built-in profile");
+    let gains = Gains::tuned("paper").expect("tuned gains");
+    let nominal = heli_sim::HeliParams {
+        m_w: 1.0,
+        ..Default::default()
+    };
+    assert!(nominal.gravity_torque() > 0.0);
+    for c in ["it2", "t1", "pid", "adaptive", "asmc"] {
+        let mut spec = RunSpec::new(&scenario, &profile, c, &gains);
+        spec.nominal = nominal.clone();
+        let m = run(&spec).expect("run starts").metrics;
+        eprintln!("{c}: {m:?}");
+        // Controlled: no fault, every axis back near its reference over the last second (the
+        // pitch may swing through the flip of θ* while v1 changes sign at start-up, so the
+        // stability test's pitch bound is not the criterion here).
+        assert_eq!(m.faults, 0, "{c}: {m:?}");
+        assert!(m.last_second_error.iter().all(|e| *e < 0.05), "{c}: {m:?}");
+    }
+}
+
+/// Every finite float of the gains multiplied by (1 + `rel`).
+fn perturbed(gains: &Gains, rel: f64) -> Gains {
+    fn walk(v: &mut toml::Value, rel: f64) {
+        match v {
+            toml::Value::Float(f) if f.is_finite() => *f *= 1.0 + rel,
+            toml::Value::Table(t) => t.iter_mut().for_each(|(_, x)| walk(x, rel)),
+            toml::Value::Array(a) => a.iter_mut().for_each(|x| walk(x, rel)),
+            _ => {}
+        }
+    }
+    let mut tree = toml::Value::try_from(gains).expect("gains serialise");
+    walk(&mut tree, rel);
+    tree.try_into().expect("perturbed gains parse")
+}
+
+#[test]
+fn results_do_not_hinge_on_the_last_bits_of_the_gains() {
+    // Deliverable 1's property: a relative 1e-12 change of every gain changes ζ_e by less
+    // than 1e-9 relative and no outcome, on the nominal test and the step sequence. asmc's
+    // switching term may amplify the change into its chattering, so only its outcome is held.
+    let profile = Profile::builtin("paper").expect("built-in profile");
+    let gains = Gains::tuned("paper").expect("tuned gains");
+    let shifted = perturbed(&gains, 1e-12);
+    let sequence = concat!(env!("CARGO_MANIFEST_DIR"), "/../sim/scenarios/extra/sequence.toml");
+    let scenarios = [
+        Scenario::builtin("nominal").expect("built-in scenario"),
+        Scenario::load(std::path::Path::new(sequence)).expect("sequence scenario"),
+    ];
+    let mut failures = Vec::new();
+    for scenario in &scenarios {
+        for c in CONTROLLERS {
+            let a = run(&RunSpec::new(scenario, &profile, c, &gains)).expect("run").metrics;
+            let b = run(&RunSpec::new(scenario, &profile, c, &shifted)).expect("run").metrics;
+            let rel = (a.zeta_e - b.zeta_e).abs() / a.zeta_e;
+            eprintln!(
+                "{c} / {}: ζ_e {} rel change {rel:.2e}, stable {} converged {}",
+                scenario.name, a.zeta_e, a.stable, a.converged
+            );
+            if (a.stable, a.converged) != (b.stable, b.converged) {
+                failures.push(format!("{c} / {}: outcome {a:?} vs {b:?}", scenario.name));
+            }
+            if *c != "asmc" && !(rel < 1e-9) {
+                failures.push(format!("{c} / {}: ζ_e moved by {rel:e}", scenario.name));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}

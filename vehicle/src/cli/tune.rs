@@ -25,6 +25,10 @@ pub struct Args {
     /// Evaluations of the objective to spend (the starting point counts)
     #[arg(long, default_value_t = 200, value_name = "N")]
     pub budget: usize,
+    /// Spend this many evaluations per free gain of the controller instead of `--budget`
+    /// (the effort rule of scripts/tune-all.sh)
+    #[arg(long, value_name = "N")]
+    pub budget_per_gain: Option<usize>,
     /// Seed of the search
     #[arg(long, default_value_t = 0, value_name = "S")]
     pub seed: u64,
@@ -32,23 +36,29 @@ pub struct Args {
     /// [default: the first profile's checked-in tuned gains]
     #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
+    /// Print each training and validation case's cost for the starting and the tuned gains
+    #[arg(long)]
+    pub explain: bool,
     /// Write the tuned gains here (atomically) [default: stdout]
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
 }
 
 /// The record line of one session.
-pub fn record(args: &Args, profiles: &[Profile], r: &TuneReport) -> String {
+pub fn record(args: &Args, profiles: &[Profile], budget: usize, r: &TuneReport) -> String {
     let names: Vec<&str> = profiles.iter().map(|p| p.name.as_str()).collect();
     format!(
-        "{RECORD}controller={} profiles={} budget={} seed={} evaluations={} objective={} initial_objective={}",
+        "{RECORD}controller={} profiles={} budget={} seed={} start={} evaluations={} objective={} initial_objective={} validation={} initial_validation={}",
         args.controller,
         names.join(","),
-        args.budget,
+        budget,
         args.seed,
+        r.start,
         r.evaluations,
         r.objective,
-        r.initial_objective
+        r.initial_objective,
+        r.validation.1,
+        r.validation.0
     )
 }
 
@@ -99,13 +109,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .as_deref()
         .map(|p| std::fs::read_to_string(p).with_context(|| format!("--gains {}", p.display())))
         .transpose()?;
-    let base = gains_under(&gains_file(args.gains.as_deref())?, &profiles[0].name);
-    let pb = progress_bar(args.budget as u64, "evaluations");
+    let mut base = gains_under(&gains_file(args.gains.as_deref())?, &profiles[0].name);
+    let budget = match args.budget_per_gain {
+        Some(per) => {
+            let n = heli_vehicle::control::registry::tunable(&args.controller, &mut base)
+                .map_or(0, |t| t.free_gains().len());
+            (per * n).max(1)
+        }
+        None => args.budget,
+    };
+    let pb = progress_bar(budget as u64, "evaluations");
     let report = tune(
         &args.controller,
         &base,
         &profiles,
-        args.budget,
+        budget,
         args.seed,
         &mut |n, best| {
             pb.set_position(n as u64);
@@ -116,17 +134,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let text = file_text(
         previous.as_deref(),
         &args.controller,
-        &record(&args, &profiles, &report),
+        &record(&args, &profiles, budget, &report),
         &report.gains,
     );
     match &args.out {
         Some(path) => {
             write_atomically(path, &text)?;
             eprintln!(
-                "tuned {}: objective {} -> {} in {} evaluations; wrote {}",
+                "tuned {} (start: {}): training objective {} -> {}, validation {} -> {}, in {} \
+                 evaluations; wrote {}",
                 args.controller,
+                report.start,
                 report.initial_objective,
                 report.objective,
+                report.validation.0,
+                report.validation.1,
                 report.evaluations,
                 path.display()
             );
@@ -139,6 +161,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     for g in &report.free_gains {
         eprintln!("  {} = {}", g.name, g.value);
+    }
+    if args.explain {
+        use heli_vehicle::eval::tune::{breakdown, training_set, validation_set};
+        for (set, cases) in [("training", training_set(&profiles)?), ("validation", validation_set(&profiles)?)] {
+            let before = breakdown(&args.controller, &base, &cases);
+            let after = breakdown(&args.controller, &report.gains, &cases);
+            for ((label, a), (_, b)) in before.iter().zip(&after) {
+                eprintln!("  {set:10} {label:28} {a:9.4} -> {b:9.4}");
+            }
+        }
     }
     Ok(())
 }

@@ -1,27 +1,52 @@
 //! The one automatic tuning procedure applied to every controller, so the comparison is
-//! fair: the same objective, the same evaluation budget, the nominal scenario only.
+//! fair: the same objective over the same fixed training set, effort proportional to the
+//! number of free gains, a held-out validation set reported beside.
 //!
-//! Objective (smaller is better), per run of the nominal scenario:
+//! **Training set** ([`training_set`]), per profile: the nominal test under the paper's
+//! reference (ω_n = 5, unlimited) and under the flight reference; mass ×0.5 and ×2 (paper's
+//! reference) where feasible (hover thrust within 90 % of the rotors); the paper's
+//! disturbance test; the step sequence (sim/scenarios/extra/sequence.toml) under the flight
+//! reference; 16 fixed feasible Monte Carlo draws (±20 % on every parameter, random
+//! acceleration disturbances up to 1 rad/s², their own noise seeds; `montecarlo::draw` with
+//! seed 101) under the flight reference; and three margin tests of the nominal flight: loop
+//! gain ×0.67 and ×1.5 (every rotor force scaled) and 20 ms of extra delay. Noise: the
+//! profile's own.
 //!
-//! J = ζ_e / 0.1 rad²·s + ζ_c / 1000 N²·s + Σ_axes max |e| over the last second / 2 mrad
-//!     + 100 if the run is not stable,
+//! **Cost of one run** ([`run_cost`]), T its duration in s:
 //!
-//! summed over the tuning profiles. Search, in the coordinates x ∈ [0, 1] of each free gain
-//! (its logarithm for log-scaled gains, else its value, normalised by its range):
-//! 1. global phase: the controller's defaults plus a quarter of the budget of points drawn
-//!    uniformly over the whole box;
+//! J = ζ_e / (0.01 T) + ζ_c / (100 T) + min(Σ_axes max |e| over the last second / 10 mrad, 5)
+//!     + ((max |θ| − θ_env) / 0.1 rad)² beyond the pitch envelope θ_env (the autopilot's θ*
+//!     limit) + 2 × share of periods with a limit active + 5 if not stable,
+//!
+//! capped at 50 (a non-finite or failed run costs 50). Every term but the last is smooth in
+//! the run's figures; the last is small against the graded terms an unstable run also pays.
+//! The objective is the weighted mean over the cases: weight 1 for each scenario, 2 shared by
+//! the 16 draws, 1 shared by the three margin tests.
+//!
+//! **Validation set** ([`validation_set`]), never tuned on: 16 other draws (seed 202), a
+//! seeded random six-item sequence (elevation −5…25°, travel changes 30–120°, 10 s apart), the
+//! disturbance test and mass ×0.7 and ×1.4, all under the flight reference.
+//!
+//! **Search**, in the coordinates x ∈ [0, 1] of each free gain (its logarithm for log-scaled
+//! gains, else its value, normalised by its range): the starting point must be stable on the
+//! nominal tests (else the controller's defaults are tried; the report says which); then
+//! 1. global phase: a quarter of the budget of points drawn uniformly over the whole box;
 //! 2. local phase: a seeded (1, λ) evolution strategy from the best point so far, σ = 0.15
 //!    growing ×1.3 on an improvement and shrinking ×0.7 otherwise, λ = 8 candidates per
 //!    generation.
 //!
 //! The budget is split between four such searches with seeds derived from the given one, and
 //! the best result wins. Candidates are evaluated in parallel; the result does not depend on
-//! the number of threads. Every evaluation counts against the budget, the defaults too.
+//! the number of threads. Every evaluation counts against the budget, the start too.
+//! **Effort rule**: scripts/tune-all.sh gives every controller the same number of
+//! evaluations per free gain (`--budget-per-gain`), so a 16-gain `it2` gets 16/9 of a 9-gain
+//! `pid`'s budget.
 
-use super::run::{RunSpec, run};
+use super::montecarlo::draw;
+use super::run::{ReferenceKind, RunSpec, run_with_extras};
 use crate::control::registry::{self, Gains};
 use crate::control::{FreeGain, Tunable};
-use heli_sim::{Profile, Scenario};
+use heli_sim::{HeliParams, Profile, Scenario, SetStep};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -33,6 +58,12 @@ const LAMBDA: usize = 8;
 /// Independent searches the budget is split between; the best one wins. Restarts make the
 /// outcome depend less on the luck of one search's seed.
 const RESTARTS: usize = 4;
+
+/// Monte Carlo draws in each of the training and validation sets.
+pub const DRAWS: usize = 16;
+
+/// Cost of a run that failed or produced non-finite figures (also the cap of a run's cost).
+const WORST: f64 = 50.0;
 
 /// The outcome of a tuning session.
 #[derive(Debug, Clone)]
@@ -49,30 +80,206 @@ pub struct TuneReport {
     pub history: Vec<f64>,
     /// The free gains found, by name.
     pub free_gains: Vec<FreeGain>,
+    /// Validation objective of the starting and of the tuned gains.
+    pub validation: (f64, f64),
+    /// Where the search started: `given` (the base gains), `defaults` or `it2-as-type1`
+    /// (the base was not stable on the nominal tests), `given-unstable` (nothing was).
+    pub start: &'static str,
 }
 
-/// The objective J of one set of gains (see the module docs).
-pub fn objective(
-    controller: &str,
-    gains: &Gains,
-    profiles: &[Profile],
-    scenario: &Scenario,
-) -> f64 {
-    profiles
-        .iter()
-        .map(
-            |p| match run(&RunSpec::new(scenario, p, controller, gains)) {
-                Ok(r) => {
-                    let m = r.metrics;
-                    let steady: f64 = m.last_second_error.iter().sum::<f64>() / 0.002;
-                    let penalty = if m.stable { 0.0 } else { 100.0 };
-                    let j = m.zeta_e / 0.1 + m.zeta_c / 1000.0 + steady + penalty;
-                    if j.is_finite() { j } else { 1e6 }
-                }
-                Err(_) => 1e6,
-            },
-        )
-        .sum()
+/// One run of a training or validation set.
+#[derive(Debug, Clone)]
+pub struct Case {
+    /// What it is, for reports.
+    pub label: String,
+    /// The test flown.
+    pub scenario: Scenario,
+    /// The profile flown under.
+    pub profile: Profile,
+    /// The reference flown.
+    pub reference: ReferenceKind,
+    /// The plant the scenario modifies.
+    pub nominal: HeliParams,
+    /// Sensor-noise seed.
+    pub seed: u64,
+    /// Factor on the rotor forces (margin tests).
+    pub loop_gain: f64,
+    /// Extra delay in control periods (margin tests).
+    pub extra_delay: usize,
+    /// Weight in the objective.
+    pub weight: f64,
+}
+
+impl Case {
+    fn new(label: &str, scenario: &Scenario, profile: &Profile, reference: ReferenceKind) -> Self {
+        Self {
+            label: format!("{}/{label}", profile.name),
+            scenario: scenario.clone(),
+            profile: profile.clone(),
+            reference,
+            nominal: HeliParams::default(),
+            seed: 0,
+            loop_gain: 1.0,
+            extra_delay: 0,
+            weight: 1.0,
+        }
+    }
+}
+
+/// Whether a plant can hold a set-point under a profile at all (the tuner does not ask for
+/// the impossible): hover thrust above 1 N and within 90 % of both rotors' maximum.
+pub fn feasible(params: &HeliParams, profile: &Profile) -> bool {
+    let hover = params.hover_thrust();
+    hover > 1.0 && hover <= 0.9 * 2.0 * profile.rotors.thrust_max
+}
+
+/// The first `n` feasible draws of `seed` (±20 %, disturbances up to 1 rad/s²) as cases.
+fn draws(seed: u64, n: usize, profile: &Profile, base: &Scenario, weight: f64) -> Vec<Case> {
+    let mut out = Vec::with_capacity(n);
+    for i in 0..(50 * n as u64) {
+        if out.len() == n {
+            break;
+        }
+        let d = draw(seed, i, 0.2, 1.0, &HeliParams::default(), base.duration);
+        if !feasible(&base.plant_params(&d.params), profile) {
+            continue;
+        }
+        let mut scenario = base.clone();
+        scenario.disturbances.extend(d.disturbances.iter().copied());
+        let mut c = Case::new(&format!("draw{seed}.{i}"), &scenario, profile, ReferenceKind::Flight);
+        c.nominal = d.params;
+        c.seed = d.noise_seed;
+        c.weight = weight;
+        out.push(c);
+    }
+    out
+}
+
+fn sequence() -> anyhow::Result<Scenario> {
+    Ok(Scenario::from_toml_str(include_str!(
+        "../../../sim/scenarios/extra/sequence.toml"
+    ))?)
+}
+
+/// A seeded random mission-like sequence: `items` set-points 10 s apart, elevation uniform in
+/// −5…25°, each travel change 30–120° with a random sign.
+pub fn random_sequence(seed: u64, items: usize) -> anyhow::Result<Scenario> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut s = sequence()?;
+    s.name = format!("random-sequence-{seed}");
+    s.description = format!("{items} random set-points 10 s apart (seed {seed})");
+    s.duration = 10.0 * items as f64;
+    let mut travel = 0.0_f64;
+    s.steps = (0..items)
+        .map(|k| {
+            let change = rng.random_range(30.0_f64..=120.0).to_radians();
+            travel += if rng.random::<bool>() { change } else { -change };
+            SetStep {
+                t: 10.0 * k as f64,
+                elevation: rng.random_range(-5.0_f64..=25.0).to_radians(),
+                travel,
+            }
+        })
+        .collect();
+    Ok(s)
+}
+
+/// The training set under each profile (see the module docs).
+pub fn training_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
+    use ReferenceKind::{Flight, Paper};
+    let mut out = Vec::new();
+    let nominal = Scenario::builtin("nominal")?;
+    for p in profiles {
+        out.push(Case::new("nominal", &nominal, p, Paper));
+        out.push(Case::new("nominal+flight", &nominal, p, Flight));
+        for name in ["mass-half", "mass-double"] {
+            let s = Scenario::builtin(name)?;
+            if feasible(&s.plant_params(&HeliParams::default()), p) {
+                out.push(Case::new(name, &s, p, Paper));
+            }
+        }
+        out.push(Case::new("disturbance", &Scenario::builtin("disturbance")?, p, Paper));
+        out.push(Case::new("sequence+flight", &sequence()?, p, Flight));
+        out.extend(draws(101, DRAWS, p, &nominal, 2.0 / DRAWS as f64));
+        for (label, gain, delay) in [("gain0.67", 0.67, 0), ("gain1.5", 1.5, 0), ("delay20ms", 1.0, 2)] {
+            let mut c = Case::new(label, &nominal, p, Flight);
+            (c.loop_gain, c.extra_delay, c.weight) = (gain, delay, 1.0 / 3.0);
+            out.push(c);
+        }
+    }
+    Ok(out)
+}
+
+/// The held-out validation set under each profile (see the module docs).
+pub fn validation_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
+    use ReferenceKind::Flight;
+    let mut out = Vec::new();
+    let nominal = Scenario::builtin("nominal")?;
+    for p in profiles {
+        out.extend(draws(202, DRAWS, p, &nominal, 2.0 / DRAWS as f64));
+        out.push(Case::new("random-sequence", &random_sequence(7, 6)?, p, Flight));
+        out.push(Case::new("disturbance+flight", &Scenario::builtin("disturbance")?, p, Flight));
+        for factor in [0.7, 1.4] {
+            let mut s = nominal.clone();
+            s.mass_factor = factor;
+            if feasible(&s.plant_params(&HeliParams::default()), p) {
+                out.push(Case::new(&format!("mass{factor}+flight"), &s, p, Flight));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The cost of one run (see the module docs).
+pub fn run_cost(case: &Case, controller: &str, gains: &Gains) -> f64 {
+    let gains = case.reference.apply(gains);
+    let mut spec = RunSpec::new(&case.scenario, &case.profile, controller, &gains);
+    spec.nominal = case.nominal;
+    spec.seed = case.seed;
+    spec.loop_gain = case.loop_gain;
+    spec.extra_delay = case.extra_delay;
+    let Ok((r, x)) = run_with_extras(&spec) else {
+        return WORST;
+    };
+    let m = r.metrics;
+    let t = case.scenario.duration.max(1.0);
+    let end = (m.last_second_error.iter().sum::<f64>() / 0.01).min(5.0);
+    let pitch = ((x.max_pitch - x.pitch_envelope).max(0.0) / 0.1).powi(2);
+    let unstable = if m.stable { 0.0 } else { 5.0 };
+    let j = m.zeta_e / (0.01 * t) + m.zeta_c / (100.0 * t) + end + pitch + 2.0 * x.saturated + unstable;
+    if j.is_finite() { j.min(WORST) } else { WORST }
+}
+
+/// The objective J of one set of gains over `cases`: the weighted mean of [`run_cost`].
+pub fn objective(controller: &str, gains: &Gains, cases: &[Case]) -> f64 {
+    let (sum, weight) = cases.iter().fold((0.0, 0.0), |(s, w), c| {
+        (s + c.weight * run_cost(c, controller, gains), w + c.weight)
+    });
+    sum / weight.max(f64::MIN_POSITIVE)
+}
+
+/// Every case's label and cost, for reports (`tune --explain`).
+pub fn breakdown(controller: &str, gains: &Gains, cases: &[Case]) -> Vec<(String, f64)> {
+    cases
+        .par_iter()
+        .map(|c| (c.label.clone(), run_cost(c, controller, gains)))
+        .collect()
+}
+
+/// How many of `cases` the gains fly stable, for reports.
+pub fn stable_count(controller: &str, gains: &Gains, cases: &[Case]) -> usize {
+    cases
+        .par_iter()
+        .filter(|c| {
+            let g = c.reference.apply(gains);
+            let mut spec = RunSpec::new(&c.scenario, &c.profile, controller, &g);
+            spec.nominal = c.nominal;
+            spec.seed = c.seed;
+            spec.loop_gain = c.loop_gain;
+            spec.extra_delay = c.extra_delay;
+            run_with_extras(&spec).is_ok_and(|(r, _)| r.metrics.stable)
+        })
+        .count()
 }
 
 /// The free gains of `controller` inside `gains`.
@@ -98,8 +305,45 @@ fn decode(g: &FreeGain, x: f64) -> f64 {
     }
 }
 
-/// Tune `controller`'s free gains starting from `base`, spending at most `budget`
-/// evaluations of the objective on the nominal scenario under `profiles`.
+/// The starting point: `base` if it flies the nominal tests of `cases` stably, else the
+/// controller's defaults (or, for `t1`, the base's `it2` gains as type-1) if one of those
+/// does; else `base`. Returns the gains and which it was.
+fn starting_point(controller: &str, base: &Gains, cases: &[Case]) -> (Gains, &'static str) {
+    let nominal: Vec<Case> = cases
+        .iter()
+        .filter(|c| c.label.ends_with("/nominal") || c.label.ends_with("/nominal+flight"))
+        .cloned()
+        .collect();
+    let stable = |g: &Gains| stable_count(controller, g, &nominal) == nominal.len();
+    if stable(base) {
+        return (base.clone(), "given");
+    }
+    let mut defaults = base.clone();
+    let d = Gains::default();
+    match controller {
+        "it2" => defaults.it2 = d.it2,
+        "t1" => defaults.t1 = d.t1,
+        "pid" => defaults.pid = d.pid,
+        "adaptive" => defaults.adaptive = d.adaptive,
+        "asmc" => defaults.asmc = d.asmc,
+        "lqr" => defaults.lqr = d.lqr,
+        _ => {}
+    }
+    if stable(&defaults) {
+        return (defaults, "defaults");
+    }
+    if controller == "t1" {
+        let mut from_it2 = base.clone();
+        from_it2.t1 = base.it2.type1();
+        if stable(&from_it2) {
+            return (from_it2, "it2-as-type1");
+        }
+    }
+    (base.clone(), "given-unstable")
+}
+
+/// Tune `controller`'s free gains starting from `base` (see [`starting_point`]), spending at
+/// most `budget` evaluations of the objective over the training set of `profiles`.
 /// `progress(evaluations, best)` is called after each generation.
 pub fn tune(
     controller: &str,
@@ -109,6 +353,9 @@ pub fn tune(
     seed: u64,
     progress: &mut dyn FnMut(usize, f64),
 ) -> anyhow::Result<TuneReport> {
+    let cases = training_set(profiles)?;
+    let held_out = validation_set(profiles)?;
+    let (start, from) = starting_point(controller, base, &cases);
     let share = (budget / RESTARTS).max(1);
     let mut best: Option<TuneReport> = None;
     let mut spent = 0;
@@ -117,8 +364,8 @@ pub fn tune(
         let mut inner = |n: usize, j: f64| progress(spent + n, j);
         let report = search(
             controller,
-            base,
-            profiles,
+            &start,
+            &cases,
             share,
             seed.wrapping_mul(RESTARTS as u64) + r,
             &mut inner,
@@ -132,6 +379,11 @@ pub fn tune(
     let mut best = best.ok_or_else(|| anyhow::anyhow!("no search ran"))?;
     best.evaluations = spent;
     best.history = history;
+    best.start = from;
+    best.validation = (
+        objective(controller, &start, &held_out),
+        objective(controller, &best.gains, &held_out),
+    );
     Ok(best)
 }
 
@@ -139,12 +391,11 @@ pub fn tune(
 fn search(
     controller: &str,
     base: &Gains,
-    profiles: &[Profile],
+    cases: &[Case],
     budget: usize,
     seed: u64,
     progress: &mut dyn FnMut(usize, f64),
 ) -> anyhow::Result<TuneReport> {
-    let scenario = Scenario::builtin("nominal")?;
     let mut gains = base.clone();
     let free = tunable(controller, &mut gains)?.free_gains();
     anyhow::ensure!(
@@ -159,12 +410,12 @@ fn search(
     };
     let score = |xs: &[Vec<f64>]| -> Vec<f64> {
         xs.par_iter()
-            .map(|x| with(x).map_or(1e6, |g| objective(controller, &g, profiles, &scenario)))
+            .map(|x| with(x).map_or(WORST, |g| objective(controller, &g, cases)))
             .collect()
     };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut best_x: Vec<f64> = free.iter().map(|f| encode(f, f.value)).collect();
-    let initial_objective = objective(controller, &with(&best_x)?, profiles, &scenario);
+    let initial_objective = objective(controller, &with(&best_x)?, cases);
     let mut best_j = initial_objective;
     let mut evaluations = 1;
     let mut sigma = 0.15;
@@ -215,6 +466,8 @@ fn search(
         evaluations,
         history,
         free_gains,
+        validation: (f64::NAN, f64::NAN),
+        start: "given",
     })
 }
 
@@ -248,11 +501,36 @@ mod tests {
     fn tuning_never_ends_worse_than_it_started_and_is_deterministic() {
         let profiles = [Profile::builtin("paper").unwrap()];
         let base = Gains::default();
-        let a = tune("it2", &base, &profiles, 40, 7, &mut |_, _| {}).unwrap();
-        let b = tune("it2", &base, &profiles, 40, 7, &mut |_, _| {}).unwrap();
+        let base = Gains::tuned("paper").unwrap_or(base);
+        let a = tune("pid", &base, &profiles, 24, 7, &mut |_, _| {}).unwrap();
+        let b = tune("pid", &base, &profiles, 24, 7, &mut |_, _| {}).unwrap();
         assert!(a.objective <= a.initial_objective);
         assert_eq!(a.objective, b.objective);
         assert_eq!(a.gains, b.gains);
-        assert!(a.evaluations <= 40);
+        assert!(a.evaluations <= 24);
+        assert!(a.validation.0.is_finite() && a.validation.1.is_finite());
+    }
+
+    #[test]
+    fn training_set_holds_the_listed_cases_and_only_feasible_plants() {
+        let paper = Profile::builtin("paper").unwrap();
+        let rig = Profile::builtin("rig").unwrap();
+        let cases = training_set(&[paper, rig.clone()]).unwrap();
+        let labels: Vec<&str> = cases.iter().map(|c| c.label.as_str()).collect();
+        for l in ["paper/nominal", "paper/nominal+flight", "paper/mass-half", "paper/mass-double",
+                  "paper/disturbance", "paper/sequence+flight", "rig/gain0.67", "rig/delay20ms"] {
+            assert!(labels.contains(&l), "{l} in {labels:?}");
+        }
+        // Doubling the mass needs more than the rig's rotors give: left out.
+        assert!(!labels.contains(&"rig/mass-double"));
+        for p in ["paper", "rig"] {
+            let n = cases.iter().filter(|c| c.label.starts_with(&format!("{p}/draw"))).count();
+            assert_eq!(n, DRAWS);
+        }
+        assert!(cases.iter().filter(|c| c.label.contains("draw")).all(|c| feasible(&c.nominal, &rig)
+            || c.profile.name == "paper"));
+        // Validation draws are other draws.
+        let v = validation_set(&[Profile::builtin("paper").unwrap()]).unwrap();
+        assert!(v.iter().all(|c| !labels.contains(&c.label.as_str())));
     }
 }
