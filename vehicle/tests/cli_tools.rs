@@ -72,6 +72,8 @@ fn evaluate_json_is_exactly_one_object_with_the_rows() {
             "pid",
             "--profile",
             "paper",
+            "--reference",
+            "paper",
             "--json",
         ],
         None,

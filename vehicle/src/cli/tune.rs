@@ -164,7 +164,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if args.explain {
         use heli_vehicle::eval::tune::{breakdown, training_set, validation_set};
-        for (set, cases) in [("training", training_set(&profiles)?), ("validation", validation_set(&profiles)?)] {
+        for (set, cases) in [
+            ("training", training_set(&profiles)?),
+            ("validation", validation_set(&profiles)?),
+        ] {
             let before = breakdown(&args.controller, &base, &cases);
             let after = breakdown(&args.controller, &report.gains, &cases);
             for ((label, a), (_, b)) in before.iter().zip(&after) {

@@ -47,15 +47,8 @@ impl Default for AutopilotConfig {
 /// [`unlimited_pitch_command`]); without the band, a v1 hovering about 0 would flip the pitch
 /// command every tick.
 pub fn collective_sign(v1: f64, v1_min: f64, previous: f64) -> f64 {
-    if v1 >= v1_min {
-        1.0
-    } else if v1 <= -v1_min {
-        -1.0
-    } else if previous < 0.0 {
-        -1.0
-    } else {
-        1.0
-    }
+    let negative = v1 <= -v1_min || (v1 < v1_min && previous < 0.0);
+    if negative { -1.0 } else { 1.0 }
 }
 
 /// The v1 that eqs (5)–(6) realise for the thrust sign `sign` (±1, from [`collective_sign`]):
@@ -316,7 +309,11 @@ impl Controller for Decoupled {
         self.pitch
             .preset(&axis_input(obs, PITCH, last.pitch_ref), last.u2);
         self.last_good = (last.front, last.back);
-        self.thrust_sign = if last.front + last.back < 0.0 { -1.0 } else { 1.0 };
+        self.thrust_sign = if last.front + last.back < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
     }
 
     fn weights(&self) -> Vec<f64> {
@@ -336,7 +333,12 @@ mod tests {
         // Pick u1, θ, ε; compute v1, v2 by eq. (2); eqs (5)-(6) must give u1 and θ back,
         // for either sign of u1 (reverse thrust included).
         let cfg = AutopilotConfig::default();
-        let cases = [(4.4, 0.1, 0.2), (6.0, -0.3, -0.4), (3.0, 0.0, 0.9), (-4.0, 0.3, 0.1)];
+        let cases = [
+            (4.4, 0.1, 0.2),
+            (6.0, -0.3, -0.4),
+            (3.0, 0.0, 0.9),
+            (-4.0, 0.3, 0.1),
+        ];
         for (u1, theta, eps) in cases {
             let v1 = f64::cos(theta) * u1;
             let v2 = f64::cos(eps) * f64::sin(theta) * u1;
@@ -365,7 +367,10 @@ mod tests {
                     let v1_realised = theta.cos() * u1;
                     let expected = guarded_collective(v1, cfg.v1_min, sign);
                     if free.abs() < cfg.pitch_limit {
-                        assert!((v1_realised - expected).abs() < 1e-9, "v1 {v1}: {v1_realised}");
+                        assert!(
+                            (v1_realised - expected).abs() < 1e-9,
+                            "v1 {v1}: {v1_realised}"
+                        );
                     }
                 }
             }
@@ -392,12 +397,19 @@ mod tests {
         let cfg = AutopilotConfig::default();
         let mut inexact = 0;
         for i in 0..1000 {
-            let (v1, v2, u2) = (4.0 + 0.013 * i as f64, 0.3 - 0.0007 * i as f64, 0.1 * (i as f64).sin());
+            let (v1, v2, u2) = (
+                4.0 + 0.013 * i as f64,
+                0.3 - 0.0007 * i as f64,
+                0.1 * (i as f64).sin(),
+            );
             let a = allocate([v1, v2, u2], 0.1, 1.0, &cfg);
             inexact += usize::from((a.front - a.back - u2).abs() > 0.0);
             assert_eq!(a.limits, [Limits::FREE; 3], "v1 {v1} v2 {v2} u2 {u2}");
         }
-        assert!(inexact > 100, "the round trip is inexact for many pairs: {inexact}");
+        assert!(
+            inexact > 100,
+            "the round trip is inexact for many pairs: {inexact}"
+        );
         // Rotor limits: a collective beyond the maximum limits v1 from above; a large u2
         // pushes the front rotor over its maximum and the back under its minimum.
         let rig = AutopilotConfig {

@@ -9,9 +9,10 @@
 //!
 //! Saturation is reported, never inferred: the autopilot tells each law which limit was active
 //! on its output ([`Limits`]) instead of a value rebuilt from the rotor forces. No derived float
-//! is compared exactly anywhere in this module (clippy's `float_cmp` is enabled for it).
+//! is compared exactly in this module's code (clippy's `float_cmp` is enabled for it; unit tests
+//! may still assert exact values where bit-identity is the property under test).
 
-#![warn(clippy::float_cmp)]
+#![cfg_attr(not(test), warn(clippy::float_cmp))]
 
 pub mod adaptive;
 pub mod asmc;

@@ -199,7 +199,11 @@ impl FlightLimits {
     /// - jerk: the travel acceleration is reached no faster than twice the time the pitch
     ///   needs to swing to θ_t and stop at the largest u2 left at hover (bang-bang:
     ///   2 √(θ_t J_θ / (L_h u2_max))); the elevation's in 4 rotor lags + 0.1 s.
-    pub fn derive(model: &heli_sim::HeliParams, ap: &super::autopilot::AutopilotConfig, rotor_lag: f64) -> Self {
+    pub fn derive(
+        model: &heli_sim::HeliParams,
+        ap: &super::autopilot::AutopilotConfig,
+        rotor_lag: f64,
+    ) -> Self {
         let v1_h = (-model.gravity_torque() / model.l_a).max(ap.v1_min);
         let u1_max = 2.0 * ap.rotor_max * 0.9;
         let tilt_rotors = if u1_max.is_finite() && u1_max > v1_h {
@@ -214,7 +218,10 @@ impl FlightLimits {
         let up = ap.signal_limit.min(u1_max * tilt.cos()) - v1_h;
         let down = 0.8 * v1_h;
         let elevation_acc = FLIGHT_MARGIN * model.l_a / model.j_elevation * up.min(down).max(0.0);
-        let u2_max = ap.signal_limit.min(2.0 * (ap.rotor_max - v1_h / 2.0)).max(1e-3);
+        let u2_max = ap
+            .signal_limit
+            .min(2.0 * (ap.rotor_max - v1_h / 2.0))
+            .max(1e-3);
         let swing = 2.0 * (tilt * model.j_pitch / (model.l_h * u2_max)).sqrt();
         Self {
             elevation_acc,
@@ -399,7 +406,10 @@ impl ReferenceGenerator {
     pub fn set_config(&mut self, config: &ReferenceConfig) {
         let l = config.limits;
         let axes = [
-            (&mut self.elevation, l.map(|l| (l.elevation_acc, l.elevation_jerk))),
+            (
+                &mut self.elevation,
+                l.map(|l| (l.elevation_acc, l.elevation_jerk)),
+            ),
             (&mut self.travel, l.map(|l| (l.travel_acc, l.travel_jerk))),
         ];
         for (shaper, limits) in axes {

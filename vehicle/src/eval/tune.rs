@@ -146,7 +146,12 @@ fn draws(seed: u64, n: usize, profile: &Profile, base: &Scenario, weight: f64) -
         }
         let mut scenario = base.clone();
         scenario.disturbances.extend(d.disturbances.iter().copied());
-        let mut c = Case::new(&format!("draw{seed}.{i}"), &scenario, profile, ReferenceKind::Flight);
+        let mut c = Case::new(
+            &format!("draw{seed}.{i}"),
+            &scenario,
+            profile,
+            ReferenceKind::Flight,
+        );
         c.nominal = d.params;
         c.seed = d.noise_seed;
         c.weight = weight;
@@ -173,7 +178,11 @@ pub fn random_sequence(seed: u64, items: usize) -> anyhow::Result<Scenario> {
     s.steps = (0..items)
         .map(|k| {
             let change = rng.random_range(30.0_f64..=120.0).to_radians();
-            travel += if rng.random::<bool>() { change } else { -change };
+            travel += if rng.random::<bool>() {
+                change
+            } else {
+                -change
+            };
             SetStep {
                 t: 10.0 * k as f64,
                 elevation: rng.random_range(-5.0_f64..=25.0).to_radians(),
@@ -198,10 +207,19 @@ pub fn training_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
                 out.push(Case::new(name, &s, p, Paper));
             }
         }
-        out.push(Case::new("disturbance", &Scenario::builtin("disturbance")?, p, Paper));
+        out.push(Case::new(
+            "disturbance",
+            &Scenario::builtin("disturbance")?,
+            p,
+            Paper,
+        ));
         out.push(Case::new("sequence+flight", &sequence()?, p, Flight));
         out.extend(draws(101, DRAWS, p, &nominal, 2.0 / DRAWS as f64));
-        for (label, gain, delay) in [("gain0.67", 0.67, 0), ("gain1.5", 1.5, 0), ("delay20ms", 1.0, 2)] {
+        for (label, gain, delay) in [
+            ("gain0.67", 0.67, 0),
+            ("gain1.5", 1.5, 0),
+            ("delay20ms", 1.0, 2),
+        ] {
             let mut c = Case::new(label, &nominal, p, Flight);
             (c.loop_gain, c.extra_delay, c.weight) = (gain, delay, 1.0 / 3.0);
             out.push(c);
@@ -217,8 +235,18 @@ pub fn validation_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
     let nominal = Scenario::builtin("nominal")?;
     for p in profiles {
         out.extend(draws(202, DRAWS, p, &nominal, 2.0 / DRAWS as f64));
-        out.push(Case::new("random-sequence", &random_sequence(7, 6)?, p, Flight));
-        out.push(Case::new("disturbance+flight", &Scenario::builtin("disturbance")?, p, Flight));
+        out.push(Case::new(
+            "random-sequence",
+            &random_sequence(7, 6)?,
+            p,
+            Flight,
+        ));
+        out.push(Case::new(
+            "disturbance+flight",
+            &Scenario::builtin("disturbance")?,
+            p,
+            Flight,
+        ));
         for factor in [0.7, 1.4] {
             let mut s = nominal.clone();
             s.mass_factor = factor;
@@ -246,7 +274,8 @@ pub fn run_cost(case: &Case, controller: &str, gains: &Gains) -> f64 {
     let end = (m.last_second_error.iter().sum::<f64>() / 0.01).min(5.0);
     let pitch = ((x.max_pitch - x.pitch_envelope).max(0.0) / 0.1).powi(2);
     let unstable = if m.stable { 0.0 } else { 5.0 };
-    let j = m.zeta_e / (0.01 * t) + m.zeta_c / (100.0 * t) + end + pitch + 2.0 * x.saturated + unstable;
+    let j =
+        m.zeta_e / (0.01 * t) + m.zeta_c / (100.0 * t) + end + pitch + 2.0 * x.saturated + unstable;
     if j.is_finite() { j.min(WORST) } else { WORST }
 }
 
@@ -517,18 +546,33 @@ mod tests {
         let rig = Profile::builtin("rig").unwrap();
         let cases = training_set(&[paper, rig.clone()]).unwrap();
         let labels: Vec<&str> = cases.iter().map(|c| c.label.as_str()).collect();
-        for l in ["paper/nominal", "paper/nominal+flight", "paper/mass-half", "paper/mass-double",
-                  "paper/disturbance", "paper/sequence+flight", "rig/gain0.67", "rig/delay20ms"] {
+        for l in [
+            "paper/nominal",
+            "paper/nominal+flight",
+            "paper/mass-half",
+            "paper/mass-double",
+            "paper/disturbance",
+            "paper/sequence+flight",
+            "rig/gain0.67",
+            "rig/delay20ms",
+        ] {
             assert!(labels.contains(&l), "{l} in {labels:?}");
         }
         // Doubling the mass needs more than the rig's rotors give: left out.
         assert!(!labels.contains(&"rig/mass-double"));
         for p in ["paper", "rig"] {
-            let n = cases.iter().filter(|c| c.label.starts_with(&format!("{p}/draw"))).count();
+            let n = cases
+                .iter()
+                .filter(|c| c.label.starts_with(&format!("{p}/draw")))
+                .count();
             assert_eq!(n, DRAWS);
         }
-        assert!(cases.iter().filter(|c| c.label.contains("draw")).all(|c| feasible(&c.nominal, &rig)
-            || c.profile.name == "paper"));
+        assert!(
+            cases
+                .iter()
+                .filter(|c| c.label.contains("draw"))
+                .all(|c| feasible(&c.nominal, &rig) || c.profile.name == "paper")
+        );
         // Validation draws are other draws.
         let v = validation_set(&[Profile::builtin("paper").unwrap()]).unwrap();
         assert!(v.iter().all(|c| !labels.contains(&c.label.as_str())));

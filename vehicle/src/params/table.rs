@@ -291,7 +291,12 @@ fn build() -> Vec<ParamDef> {
         "reference filter natural frequency omega_n (Fig. 3)",
     ));
     for (name, path, unit, what) in [
-        ("REF_ACC_E", "elevation_acc", "rad/s^2", "elevation acceleration"),
+        (
+            "REF_ACC_E",
+            "elevation_acc",
+            "rad/s^2",
+            "elevation acceleration",
+        ),
         ("REF_JERK_E", "elevation_jerk", "rad/s^3", "elevation jerk"),
         ("REF_ACC_T", "travel_acc", "rad/s^2", "travel acceleration"),
         ("REF_JERK_T", "travel_jerk", "rad/s^3", "travel jerk"),
