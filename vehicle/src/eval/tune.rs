@@ -43,7 +43,7 @@
 //! `pid`'s budget.
 
 use super::montecarlo::draw;
-use super::run::{ReferenceKind, RunSpec, run_with_extras};
+use super::run::{ReferenceKind, RunExtras, RunResult, RunSpec, run_with_extras};
 use crate::control::registry::{self, Gains};
 use crate::control::{FreeGain, Tunable};
 use heli_sim::{HeliParams, Profile, Scenario, SetStep};
@@ -258,15 +258,20 @@ pub fn validation_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
     Ok(out)
 }
 
-/// The cost of one run (see the module docs).
-pub fn run_cost(case: &Case, controller: &str, gains: &Gains) -> f64 {
+/// Fly one case.
+fn fly(case: &Case, controller: &str, gains: &Gains) -> anyhow::Result<(RunResult, RunExtras)> {
     let gains = case.reference.apply(gains);
     let mut spec = RunSpec::new(&case.scenario, &case.profile, controller, &gains);
     spec.nominal = case.nominal;
     spec.seed = case.seed;
     spec.loop_gain = case.loop_gain;
     spec.extra_delay = case.extra_delay;
-    let Ok((r, x)) = run_with_extras(&spec) else {
+    run_with_extras(&spec)
+}
+
+/// The cost of one run (see the module docs).
+pub fn run_cost(case: &Case, controller: &str, gains: &Gains) -> f64 {
+    let Ok((r, x)) = fly(case, controller, gains) else {
         return WORST;
     };
     let m = r.metrics;
@@ -299,15 +304,7 @@ pub fn breakdown(controller: &str, gains: &Gains, cases: &[Case]) -> Vec<(String
 pub fn stable_count(controller: &str, gains: &Gains, cases: &[Case]) -> usize {
     cases
         .par_iter()
-        .filter(|c| {
-            let g = c.reference.apply(gains);
-            let mut spec = RunSpec::new(&c.scenario, &c.profile, controller, &g);
-            spec.nominal = c.nominal;
-            spec.seed = c.seed;
-            spec.loop_gain = c.loop_gain;
-            spec.extra_delay = c.extra_delay;
-            run_with_extras(&spec).is_ok_and(|(r, _)| r.metrics.stable)
-        })
+        .filter(|c| fly(c, controller, gains).is_ok_and(|(r, _)| r.metrics.stable))
         .count()
 }
 
