@@ -9,6 +9,10 @@
 //!   `name`, `type`, `shortDesc`, `longDesc`, `units`, `default`, `min`, `max`,
 //!   `decimalPlaces`, `increment`, `values` (enums).
 //!
+//! Field names and required fields follow mavlink/component_information/
+//! {general,parameter}.schema.json (`parameter`: `version`, `uid`, `scope`, `parameters`;
+//! `general`: `version`, `metadataTypes` with `type`, `uri`, `fileCrc`).
+//!
 //! Every parameter of this vehicle travels as MAV_PARAM_TYPE_REAL32, so `type` is always
 //! `"Float"`; a whole-number parameter says so with `decimalPlaces: 0` and `increment: 1`
 //! ([`ParamMetadata::whole`]).
@@ -37,8 +41,9 @@ pub struct GeneralMetadata {
     /// Firmware version text.
     #[serde(default)]
     pub firmware_version: String,
-    /// Hardware version text.
-    #[serde(default)]
+    /// Hardware version text (`major.minor.patch`; left out when empty, as the schema's
+    /// pattern does not admit an empty string).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub hardware_version: String,
     /// The other metadata files.
     #[serde(default)]
@@ -74,6 +79,13 @@ impl GeneralMetadata {
 pub struct ParameterMetadata {
     /// Schema version.
     pub version: u32,
+    /// Identifies this metadata (required by the schema; ours is a CRC of the parameter
+    /// entries, so it changes exactly when they do).
+    #[serde(default)]
+    pub uid: u32,
+    /// What it applies to (`"Firmware"`: any vehicle running this firmware).
+    #[serde(default)]
+    pub scope: String,
     /// Every parameter, in PARAM_VALUE index order.
     pub parameters: Vec<ParamMetadata>,
 }

@@ -70,8 +70,11 @@ pub fn parameter_metadata(store: &ParamStore) -> ParameterMetadata {
             }
         })
         .collect();
+    let uid = crc32(0, &serde_json::to_vec(&parameters).unwrap_or_default());
     ParameterMetadata {
         version: SCHEMA_VERSION,
+        uid,
+        scope: "Firmware".into(),
         parameters,
     }
 }
@@ -139,5 +142,17 @@ mod tests {
         assert_eq!(path, Some(PARAMETERS_PATH));
         let p: ParameterMetadata = serde_json::from_slice(&params).expect("parses");
         assert_eq!(p.version, SCHEMA_VERSION);
+        assert_eq!(p.scope, "Firmware");
+        // Required by the schemas: parameter `uid` and `scope`; general `fileCrc`, and no
+        // empty `hardwareVersion` (its pattern refuses one).
+        let raw: serde_json::Value = serde_json::from_slice(&params).expect("json");
+        assert!(raw.get("uid").is_some_and(serde_json::Value::is_u64));
+        let raw: serde_json::Value = serde_json::from_slice(&general).expect("json");
+        assert!(raw.get("hardwareVersion").is_none());
+        assert!(
+            raw["firmwareVersion"]
+                .as_str()
+                .is_some_and(|v| v.split('.').count() == 3)
+        );
     }
 }
