@@ -169,6 +169,10 @@ def test_component_metadata_is_found_and_downloaded_over_ftp(vehicle):
     v = vehicle()
     conn = gcs(v.port)
     assert wait_heartbeat(conn, timeout=10) is not None
+    ack = command(conn, REQUEST_MESSAGE, 148)
+    av = wait_msg(conn, "AUTOPILOT_VERSION", timeout=3.0)
+    assert ack is not None and av is not None
+    assert av.capabilities & mavutil.mavlink.MAV_PROTOCOL_CAPABILITY_FTP, "FTP advertised"
     # COMPONENT_METADATA: time_boot_ms, file_crc, uri[100].
     p = request_unknown(conn, COMPONENT_METADATA, 108)
     crc, uri = struct.unpack("<I", p[4:8])[0], cstr(p[8:108])

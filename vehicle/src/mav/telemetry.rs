@@ -40,6 +40,8 @@ pub fn capabilities() -> MavProtocolCapability {
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+        // The read-only FTP server (param.pck, component metadata): mav/ftp.rs.
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_FTP
 }
 
 /// The crate version as AUTOPILOT_VERSION's flight_sw_version: major.minor.patch in the top
