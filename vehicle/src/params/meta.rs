@@ -81,9 +81,10 @@ pub fn parameter_metadata(store: &ParamStore) -> ParameterMetadata {
 
 /// The files served: (general.json, parameter metadata JSON), both from `store`.
 pub fn files(store: &ParamStore) -> (Vec<u8>, Vec<u8>) {
-    // Serializing these plain structs cannot fail; an empty file would still be served
+    // Compact JSON: it travels in 239-byte FTP chunks. Serializing these plain structs
+    // cannot fail; an empty file would still be served
     // (and rejected by any reader) rather than panicking the vehicle.
-    let params = serde_json::to_vec_pretty(&parameter_metadata(store)).unwrap_or_default();
+    let params = serde_json::to_vec(&parameter_metadata(store)).unwrap_or_default();
     let general = GeneralMetadata {
         version: SCHEMA_VERSION,
         vendor_name: "heli".into(),
@@ -96,7 +97,7 @@ pub fn files(store: &ParamStore) -> (Vec<u8>, Vec<u8>) {
             file_crc: Some(crc32(0, &params)),
         }],
     };
-    let general = serde_json::to_vec_pretty(&general).unwrap_or_default();
+    let general = serde_json::to_vec(&general).unwrap_or_default();
     (general, params)
 }
 
