@@ -1,0 +1,65 @@
+#!/usr/bin/env python3
+"""PARAM_SET flood: how many PARAM_SETs per second the vehicle answers (docs/reliability.md).
+
+    tests/.venv/bin/python scripts/param-set-flood.py --bin target/release/heli-vehicle \
+        --rate 5000 --seconds 2 [--params /tmp/p.toml]
+
+Starts the vehicle on a free loopback port, sends PARAM_SET(REF_WN) at --rate for --seconds
+(values cycling so every set is a change), then counts the PARAM_VALUE replies for 3 s more.
+Every loop is bounded."""
+
+import argparse
+import os
+import socket
+import subprocess
+import time
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink import mavutil  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--bin", default="target/release/heli-vehicle")
+    ap.add_argument("--rate", type=float, default=1000)
+    ap.add_argument("--seconds", type=float, default=2)
+    ap.add_argument("--params", default=None)
+    a = ap.parse_args()
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    args = [a.bin, "run", "--link", f"udpin:127.0.0.1:{port}"]
+    if a.params:
+        args += ["--params", a.params]
+    p = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        c = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255,
+                                       source_component=190)
+        c.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
+        for _ in range(50):
+            c.mav.heartbeat_send(6, 8, 0, 0, 0)
+            if c.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2):
+                break
+        n = int(a.rate * a.seconds)
+        t0 = time.monotonic()
+        for i in range(n):
+            while time.monotonic() < t0 + i / a.rate:
+                pass
+            c.mav.param_set_send(1, 1, b"REF_WN", 2.0 + (i % 100) * 0.01, 9)
+        dt = time.monotonic() - t0
+        got, end = 0, time.monotonic() + 3
+        for _ in range(10_000_000):
+            if time.monotonic() >= end:
+                break
+            if c.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.2):
+                got += 1
+        print(f"sent {n} PARAM_SET in {dt:.2f} s ({n / dt:.0f}/s); "
+              f"PARAM_VALUE received {got} ({100 * got / n:.1f} %)")
+    finally:
+        p.terminate()
+        p.wait(timeout=10)
+
+
+if __name__ == "__main__":
+    main()
