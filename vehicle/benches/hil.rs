@@ -13,7 +13,6 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use heli_sim::{HeliParams, Profile, Scenario};
-use heli_vehicle::control::reference::SetpointStep;
 use heli_vehicle::control::registry::Gains;
 use heli_vehicle::eval::run::gains_for_profile;
 use heli_vehicle::pilot::Pilot;
@@ -34,15 +33,7 @@ struct Loop<P: Plant> {
 impl<P: Plant> Loop<P> {
     fn new(mut plant: P, profile: &Profile, scenario: &Scenario) -> Self {
         let m = plant.measure();
-        let schedule = scenario
-            .steps
-            .iter()
-            .map(|s| SetpointStep {
-                t: s.t,
-                elevation: s.elevation,
-                travel: s.travel,
-            })
-            .collect();
+        let schedule = heli_vehicle::eval::run::schedule(scenario);
         let gains = gains_for_profile(&Gains::tuned(&profile.name).unwrap_or_default(), profile);
         let pilot = Pilot::new("it2", gains, &m)
             .expect("controller builds")

@@ -14,7 +14,6 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use heli_sim::{HeliParams, Profile, Scenario};
-use heli_vehicle::control::reference::SetpointStep;
 use heli_vehicle::control::registry::{CONTROLLERS, Gains};
 use heli_vehicle::eval::run::gains_for_profile;
 use heli_vehicle::eval::{RunSpec, run};
@@ -46,15 +45,7 @@ impl Episode {
         let mut plant =
             SimPlant::for_scenario(profile, &scenario, &HeliParams::default(), 0).expect("plant");
         let m = plant.measure();
-        let schedule = scenario
-            .steps
-            .iter()
-            .map(|s| SetpointStep {
-                t: s.t,
-                elevation: s.elevation,
-                travel: s.travel,
-            })
-            .collect();
+        let schedule = heli_vehicle::eval::run::schedule(&scenario);
         let pilot = Pilot::new(controller, gains_for_profile(&gains(profile), profile), &m)
             .expect("controller builds")
             .with_schedule(schedule);

@@ -13,7 +13,6 @@
 use heli_protocol::hil_io::HilPort;
 use heli_sim::serve::{ServeOptions, serve};
 use heli_sim::{HeliParams, Profile, Scenario};
-use heli_vehicle::control::reference::SetpointStep;
 use heli_vehicle::control::registry::Gains;
 use heli_vehicle::eval::run::gains_for_profile;
 use heli_vehicle::pilot::Pilot;
@@ -35,15 +34,7 @@ fn fly(
 ) -> Vec<[f64; 3]> {
     let gains = gains_for_profile(&Gains::tuned(&profile.name).unwrap(), profile);
     let first = plant.measure();
-    let schedule = scenario
-        .steps
-        .iter()
-        .map(|s| SetpointStep {
-            t: s.t,
-            elevation: s.elevation,
-            travel: s.travel,
-        })
-        .collect();
+    let schedule = heli_vehicle::eval::run::schedule(scenario);
     let mut pilot = Pilot::new("it2", gains, &first)
         .unwrap()
         .with_schedule(schedule);

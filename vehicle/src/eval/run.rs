@@ -171,6 +171,19 @@ impl ReferenceKind {
     }
 }
 
+/// A scenario's set-point steps as the reference generator's schedule.
+pub fn schedule(scenario: &Scenario) -> Vec<SetpointStep> {
+    scenario
+        .steps
+        .iter()
+        .map(|s| SetpointStep {
+            t: s.t,
+            elevation: s.elevation,
+            travel: s.travel,
+        })
+        .collect()
+}
+
 /// Fly the spec. Errors only for specs that cannot start (bad profile, unknown controller).
 pub fn run(spec: &RunSpec<'_>) -> anyhow::Result<RunResult> {
     run_with_extras(spec).map(|(r, _)| r)
@@ -181,16 +194,7 @@ pub fn run_with_extras(spec: &RunSpec<'_>) -> anyhow::Result<(RunResult, RunExtr
     let dt = 1.0 / spec.rate_hz;
     let mut plant = SimPlant::for_scenario(spec.profile, spec.scenario, &spec.nominal, spec.seed)?;
     let first = plant.measure();
-    let schedule = spec
-        .scenario
-        .steps
-        .iter()
-        .map(|s| SetpointStep {
-            t: s.t,
-            elevation: s.elevation,
-            travel: s.travel,
-        })
-        .collect();
+    let schedule = schedule(spec.scenario);
     let gains = gains_for_profile(spec.gains, spec.profile);
     let pitch_envelope = gains.autopilot.pitch_limit;
     let mut pilot = Pilot::new(spec.controller, gains, &first)?.with_schedule(schedule);
