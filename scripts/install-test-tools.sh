@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # The system tools the end-to-end suite drives, from the distribution's packages: tmux (the
 # heli-gcs demo in a terminal), socat (serial links over pseudo-terminal pairs) and iproute2
-# (network namespaces and tc netem for lossy-link tests). Installs what is missing when it can
+# (network namespaces and tc netem for lossy-link tests) and iptables (the same impairment
+# through netfilter where the kernel has no sch_netem). Installs what is missing when it can
 # (root, or sudo without a password); otherwise fails loudly naming the command to run. A
 # missing tool must fail the suite, never skip tests.
 set -euo pipefail
 
-declare -A package=([tmux]=tmux [socat]=socat [ip]=iproute2 [tc]=iproute2)
+declare -A package=([tmux]=tmux [socat]=socat [ip]=iproute2 [tc]=iproute2 [iptables]=iptables)
 missing=()
 for tool in "${!package[@]}"; do
     command -v "$tool" >/dev/null 2>&1 || missing+=("${package[$tool]}")
