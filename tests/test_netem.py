@@ -11,6 +11,7 @@ turns that into a loud skip). Figures are printed (`-s`) and recorded in docs/re
 """
 
 import math
+import os
 import subprocess
 import threading
 import time
@@ -25,9 +26,10 @@ from vehicle_util import (HOLD, TRACK, accepted, arm, attitude_item, command, se
 mav = mavutil.mavlink
 PORT = 14560
 LOSS, DUPLICATE, REORDER, DELAY_MS, JITTER_MS = 0.20, 0.05, 0.10, 20, 10
-TRIES = 8  # transfers per test: the success rate is reported
+TRIES = int(os.environ.get("HELI_NETEM_TRIES", "8"))  # transfers per test (rates reported)
 STEP_RETRIES = 5  # sends of one protocol step before the GCS gives up (as heli-gcs: 4-5)
 STEP_TIMEOUT_S = 0.6
+SETTLE_S = 0.5  # longer than the slow HTB class holds a frame at these rates
 
 
 @pytest.fixture(scope="module")
@@ -198,7 +200,7 @@ def test_param_set_through_20_percent_loss_is_acknowledged_or_keeps_the_old(net)
     conn = connect(net)
     name = "FS_GCS_TIMEOUT"
     lossy(net)
-    acked = 0
+    acked = stale = 0
 
     def read():
         def send():
@@ -212,6 +214,10 @@ def test_param_set_through_20_percent_loss_is_acknowledged_or_keeps_the_old(net)
         old = before.param_value
         for k in range(TRIES):
             want = 5.0 + (k + 1) % 2  # alternates 6, 5, 6 …
+            # Let the last exchange's delayed copies land first: the parameter protocol has no
+            # sequence numbers, so a reordered copy of the previous PARAM_SET arriving after
+            # this one would undo it (a GCS at human pace has this pause anyway).
+            drain(conn, SETTLE_S)
 
             def send(w=want):
                 with conn.heli_lock:
@@ -222,11 +228,20 @@ def test_param_set_through_20_percent_loss_is_acknowledged_or_keeps_the_old(net)
             assert now is not None, "PARAM_REQUEST_READ unanswered through 6 sends"
             if ack is not None:
                 acked += 1
-                assert math.isclose(now.param_value, want), f"acknowledged {want}, reads {now}"
+                if not math.isclose(now.param_value, want):
+                    # A reordered, older PARAM_VALUE can answer the read (the protocol has no
+                    # sequence numbers): read again once everything in flight has landed.
+                    # Still the other value then means a stale PARAM_SET really reverted it.
+                    stale += 1
+                    drain(conn, 1.0)
+                    now = read()
+                    assert now is not None and math.isclose(now.param_value, want), \
+                        f"try {k}: set {want} acknowledged by {ack}, reads {now} after 1 s"
             else:
                 assert any(math.isclose(now.param_value, v) for v in (old, want)), now
             old = now.param_value
-    print(f"[netem] params: {acked}/{TRIES} sets acknowledged; {net.impairment}")
+    print(f"[netem] params: {acked}/{TRIES} sets acknowledged, {stale} first read-backs stale; "
+          f"{net.impairment}")
     assert acked >= TRIES // 2
 
 

@@ -4,7 +4,8 @@
 //! Each item is checked as it arrives; the first bad one ends the upload with its
 //! MAV_MISSION_RESULT and the old mission stays. A missing item is requested again every
 //! [`ITEM_TIMEOUT`] s, at most [`MAX_RETRIES`] times (1.5 s in all), then the upload is
-//! cancelled. A GCS answering with the legacy MISSION_ITEM is asked with MISSION_REQUEST
+//! cancelled. The uploader's last item resent after the upload completed (our MISSION_ACK
+//! was lost) is answered with MISSION_ACK ACCEPTED again. A GCS answering with the legacy MISSION_ITEM is asked with MISSION_REQUEST
 //! from then on. Download is driven by the GCS and needs no state here. Only
 //! MAV_MISSION_TYPE_MISSION holds items; fence and rally lists are always empty.
 
@@ -68,6 +69,9 @@ pub struct Missions {
     items: Vec<Item>,
     id: u32,
     upload: Option<Upload>,
+    /// Who completed the stored mission and its item count, until the next COUNT or clear:
+    /// their resent last item means our MISSION_ACK was lost, and is answered again.
+    finished: Option<(Sender, u16)>,
 }
 
 /// Replies to send: (to whom, message).
@@ -172,6 +176,7 @@ impl Missions {
                 MissionChange::None,
             );
         }
+        self.finished = None;
         if m.count == 0 {
             self.upload = None;
             self.items.clear();
@@ -218,6 +223,21 @@ impl Missions {
             return (r, MissionChange::None);
         }
         let Some(u) = self.upload.as_mut().filter(|u| u.from == from) else {
+            // The uploader resends its last item when our MISSION_ACK was lost: say ACCEPTED
+            // again, or it cannot tell a finished upload from a failed one (a 20 % lossy
+            // link lost one final ACK in five, tests/test_netem.py). Anything else is ignored.
+            let last_again = self
+                .finished
+                .is_some_and(|(f, n)| f == from && u32::from(m.seq) + 1 == u32::from(n));
+            if last_again {
+                let a = ack(
+                    &from,
+                    MavMissionResult::MAV_MISSION_ACCEPTED,
+                    m.mission_type,
+                    self.id,
+                );
+                return (vec![a], MissionChange::None);
+            }
             return (Vec::new(), MissionChange::None);
         };
         u.legacy |= legacy;
@@ -247,6 +267,7 @@ impl Missions {
                 u.retries = 0;
                 u.last_request = now;
                 if u.items.len() == usize::from(u.count) {
+                    self.finished = Some((from, u.count));
                     let done = self.upload.take().map(|u| u.items).unwrap_or_default();
                     self.items = done;
                     self.id = mission_id(&self.items);
@@ -411,6 +432,7 @@ impl Missions {
             self.items.clear();
             self.id = 0;
             self.upload = None;
+            self.finished = None;
             MissionChange::Cleared
         } else {
             MissionChange::None
@@ -564,7 +586,8 @@ mod tests {
             &[attitude(0, 2.0, 0.0, 0.0), attitude(1, 2.0, 89.0, 0.0)],
         );
         assert_eq!(acks(&r), vec![MavMissionResult::MAV_MISSION_INVALID_PARAM2]);
-        assert_eq!(m, old);
+        assert_eq!((m.items(), m.id()), (old.items(), old.id()));
+        assert!(!m.uploading());
     }
 
     #[test]
@@ -589,6 +612,30 @@ mod tests {
         assert_eq!(re, 5);
         assert!(!m.uploading());
         assert_eq!(m.items(), &old_items[..]);
+    }
+
+    #[test]
+    fn a_resent_last_item_after_a_lost_ack_is_acknowledged_again() {
+        let mut m = Missions::default();
+        let items = [attitude(0, 2.0, 10.0, 0.0), attitude(1, 3.0, 5.0, 0.0)];
+        assert_eq!(
+            acks(&upload(&mut m, &items)),
+            vec![MavMissionResult::MAV_MISSION_ACCEPTED]
+        );
+        let id = m.id();
+        // Our ACK was lost: the uploader resends its last item and hears ACCEPTED again, with
+        // the same mission id; the mission is unchanged.
+        let (r, change) = m.item(GCS, &items[1], false, &env(), 1.0);
+        assert_eq!(acks(&r), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
+        assert!(matches!(&r[0].1, MavMessage::MISSION_ACK(a) if a.opaque_id == id));
+        assert_eq!(change, MissionChange::None);
+        assert_eq!(m.items().len(), 2);
+        // An earlier item, a stranger's last item, or the last item after a clear: silence.
+        assert!(m.item(GCS, &items[0], false, &env(), 1.0).0.is_empty());
+        let other = Sender { peer: 8, ..GCS };
+        assert!(m.item(other, &items[1], false, &env(), 1.0).0.is_empty());
+        m.clear(GCS, MavMissionType::MAV_MISSION_TYPE_MISSION, false);
+        assert!(m.item(GCS, &items[1], false, &env(), 1.0).0.is_empty());
     }
 
     #[test]
