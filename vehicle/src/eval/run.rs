@@ -171,6 +171,15 @@ impl ReferenceKind {
     }
 }
 
+/// The gains a vehicle flying `profile` starts from, and what `heli-vehicle params` shows:
+/// the profile's checked-in tuned gains (the defaults for a profile without any) with the
+/// autopilot limits the profile implies (control saturation, rotor limits, pitch command
+/// inside the stops, flight-reference limits), exactly as the evaluation flies them.
+pub fn profile_gains(profile: &Profile) -> Gains {
+    let tuned = Gains::tuned(&profile.name).unwrap_or_default();
+    gains_for_profile(&tuned, profile)
+}
+
 /// A scenario's set-point steps as the reference generator's schedule.
 pub fn schedule(scenario: &Scenario) -> Vec<SetpointStep> {
     scenario

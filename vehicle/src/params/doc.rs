@@ -3,7 +3,6 @@
 
 use super::store::ParamStore;
 use super::table::{Kind, PARAMS};
-use crate::control::registry::Gains;
 
 /// Arguments of `heli-vehicle params`.
 #[derive(Debug, Clone, clap::Args)]
@@ -16,14 +15,16 @@ pub struct Args {
     pub profile: String,
 }
 
-/// The defaults a vehicle flying `profile` starts with.
-pub fn defaults(profile: &str) -> ParamStore {
-    ParamStore::new(Gains::tuned(profile).unwrap_or_default())
+/// The defaults a vehicle flying `profile` (a built-in name or a profile file) starts with:
+/// the same gains and profile-derived limits `run` applies, so what this prints is what flies.
+pub fn defaults(profile: &str) -> anyhow::Result<ParamStore> {
+    let profile = heli_sim::Profile::resolve(profile)?;
+    Ok(ParamStore::new(crate::eval::run::profile_gains(&profile)))
 }
 
 /// `heli-vehicle params`.
 pub fn print(args: &Args) -> anyhow::Result<()> {
-    let store = defaults(&args.profile);
+    let store = defaults(&args.profile)?;
     if args.markdown {
         print!("{}", markdown(&store));
     } else {
@@ -87,9 +88,22 @@ mod tests {
     use super::*;
 
     #[test]
+    fn params_shows_the_limits_the_vehicle_flies_with() {
+        // `heli-vehicle params --profile rig` once printed AP_SIG_LIM = 20 (the gains file)
+        // while `run` flew with 5.7 (derived from the rig's rotors).
+        for name in heli_sim::Profile::builtin_names() {
+            let profile = heli_sim::Profile::builtin(name).expect("built-in profile");
+            let flown = crate::run::setup::load_params(&profile, None, None).store;
+            let shown = defaults(name).expect("built-in profile");
+            assert_eq!(shown.to_map(), flown.to_map(), "{name}");
+        }
+        assert!(defaults("no-such-profile").is_err());
+    }
+
+    #[test]
     fn committed_parameter_docs_are_current() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/parameters.md");
-        let expected = markdown(&defaults("paper"));
+        let expected = markdown(&defaults("paper").expect("built-in profile"));
         let committed = std::fs::read_to_string(path).unwrap_or_default();
         assert!(
             committed == expected,

@@ -2,8 +2,6 @@
 //! signals. Problems that must not stop the vehicle (a corrupt parameter file) come back as
 //! notes for stderr and STATUSTEXT; problems that must (an unreadable key) are errors.
 
-use crate::control::registry::Gains;
-use crate::eval::run::gains_for_profile;
 use crate::params::ParamStore;
 use crate::params::file::{self, ParamFileError};
 use anyhow::Context as _;
@@ -24,13 +22,7 @@ pub struct StartParams {
     pub notes: Vec<String>,
 }
 
-/// The gains a vehicle flying `profile` starts from: the profile's checked-in tuned gains
-/// with the autopilot limits the profile implies (control saturation, rotor limits, pitch
-/// command inside the stops), exactly as the evaluation flies them.
-pub fn profile_gains(profile: &Profile) -> Gains {
-    let tuned = Gains::tuned(&profile.name).unwrap_or_default();
-    gains_for_profile(&tuned, profile)
-}
+pub use crate::eval::run::profile_gains;
 
 /// Defaults for `profile`, then the `--params` file, then the `--controller` given on the
 /// command line.
