@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""Pacing at `--speed 1` (docs/performance.md, "Vehicle I/O and pacing"): period error and drift.
+
+Starts the release vehicle at `--speed 1` (100 Hz, disarmed: the pacer is the same armed or
+not), sets SR_ATTITUDE 100 Hz and records, for --seconds of wall time, each ATTITUDE's
+`time_boot_ms` and its arrival time (monotonic, taken right after `recv` of the raw datagram;
+`time_boot_ms` is read from the payload bytes so pymavlink's parse does not add jitter).
+Prints inter-arrival period error |Δarrival − 10 ms| p50/p99/max and drift (arrival elapsed −
+vehicle time elapsed) at the end, idle and, with --load, with a busy-loop process on the side.
+
+Run: tests/.venv/bin/python scripts/bench-pacing.py [--seconds 60] [--load]
+"""
+
+import argparse
+import importlib.util
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+HERE = pathlib.Path(__file__).resolve().parent
+spec = importlib.util.spec_from_file_location("speedmax", HERE / "bench-speed-max.py")
+sm = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(sm)
+
+
+def pct(xs, p):
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, int(p / 100.0 * len(xs)))]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--port", type=int, default=14791)
+    ap.add_argument("--load", action="store_true", help="run a busy loop in another process")
+    args = ap.parse_args()
+    exe = os.environ.get("HELI_VEHICLE_BIN", str(sm.ROOT / "target/release/heli-vehicle"))
+    proc = subprocess.Popen([exe, "run", "--link", f"udpin:127.0.0.1:{args.port}", "--speed",
+                             "1", "--log-level", "warn"], stdout=subprocess.DEVNULL)
+    busy = None
+    try:
+        c = sm.connect(args.port)
+        sm.hb(c)
+        if sm.wait(c, "HEARTBEAT", 10.0, lambda m: m.get_srcSystem() == 1) is None:
+            sys.exit("no vehicle heartbeat")
+        sm.param_set(c, "SR_ATTITUDE", 100.0)
+        if args.load:
+            busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        c.port.settimeout(0.5)
+        rows = []
+        t_end = time.monotonic() + args.seconds
+        next_hb = time.monotonic()
+        while time.monotonic() < t_end and len(rows) < 200 * args.seconds:
+            if time.monotonic() >= next_hb:
+                sm.hb(c)
+                next_hb += 0.5
+            try:
+                data = c.port.recv(65535)
+            except OSError:
+                continue
+            now = time.monotonic_ns()
+            if len(data) >= 12 and data[0] == 0xFD and int.from_bytes(data[7:10], "little") == 30:
+                # MAVLink 2 trims trailing zero bytes: pad the payload before reading field 0.
+                payload = data[10:10 + data[1]] + bytes(4)
+                rows.append((int.from_bytes(payload[:4], "little"), now))
+        if len(rows) < 100:
+            sys.exit(f"only {len(rows)} ATTITUDE")
+        err = [abs((b[1] - a[1]) / 1e6 - 10.0) for a, b in zip(rows, rows[1:])]
+        vstep = [b[0] - a[0] for a, b in zip(rows, rows[1:])]
+        drift = (rows[-1][1] - rows[0][1]) / 1e6 - (rows[-1][0] - rows[0][0])
+        print(f"{'loaded' if args.load else 'idle'}: {len(rows)} ATTITUDE in {args.seconds:.0f} s;"
+              f" period error p50 {pct(err, 50):.3f} ms p99 {pct(err, 99):.3f} ms"
+              f" max {max(err):.3f} ms; time_boot_ms steps != 10: {sum(v != 10 for v in vstep)};"
+              f" drift {drift:+.1f} ms; load average {os.getloadavg()}")
+    finally:
+        if busy is not None:
+            busy.kill()
+            busy.wait(timeout=5)
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+
+
+if __name__ == "__main__":
+    main()
