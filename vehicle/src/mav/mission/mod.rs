@@ -96,6 +96,16 @@ fn ack(
 }
 
 /// FNV-1a over what the items mean: the mission's `opaque_id` (never 0 for a mission).
+/// An uploaded item checked and in the form it is stored in (addressing and the `current`
+/// flag cleared), or the MAV_MISSION_RESULT refusing it.
+fn stored_form(m: &MISSION_ITEM_INT_DATA, env: &Envelope) -> Result<Item, MavMissionResult> {
+    let mut it = item::validate(m, env)?;
+    it.wire.target_system = 0;
+    it.wire.target_component = 0;
+    it.wire.current = 0;
+    Ok(it)
+}
+
 fn mission_id(items: &[Item]) -> u32 {
     if items.is_empty() {
         return 0;
@@ -225,10 +235,13 @@ impl Missions {
         let Some(u) = self.upload.as_mut().filter(|u| u.from == from) else {
             // The uploader resends its last item when our MISSION_ACK was lost: say ACCEPTED
             // again, or it cannot tell a finished upload from a failed one (a 20 % lossy
-            // link lost one final ACK in five, tests/test_netem.py). Anything else is ignored.
+            // link lost one final ACK in five, tests/test_netem.py). Only the very item we
+            // stored last counts; anything else (a stray item, another item with that seq)
+            // is ignored, so a stray item is never told it was accepted.
             let last_again = self
                 .finished
-                .is_some_and(|(f, n)| f == from && u32::from(m.seq) + 1 == u32::from(n));
+                .is_some_and(|(f, n)| f == from && u32::from(m.seq) + 1 == u32::from(n))
+                && stored_form(m, env).is_ok_and(|it| self.items.last() == Some(&it));
             if last_again {
                 let a = ack(
                     &from,
@@ -251,7 +264,7 @@ impl Missions {
             u.last_request = now;
             return (self.request_next(), MissionChange::None);
         }
-        match item::validate(m, env) {
+        match stored_form(m, env) {
             Err(result) => {
                 self.upload = None;
                 (
@@ -259,10 +272,7 @@ impl Missions {
                     MissionChange::None,
                 )
             }
-            Ok(mut it) => {
-                it.wire.target_system = 0;
-                it.wire.target_component = 0;
-                it.wire.current = 0;
+            Ok(it) => {
                 u.items.push(it);
                 u.retries = 0;
                 u.last_request = now;
@@ -630,8 +640,11 @@ mod tests {
         assert!(matches!(&r[0].1, MavMessage::MISSION_ACK(a) if a.opaque_id == id));
         assert_eq!(change, MissionChange::None);
         assert_eq!(m.items().len(), 2);
-        // An earlier item, a stranger's last item, or the last item after a clear: silence.
+        // An earlier item, another item with the last seq (a stray item, not a resend), a
+        // stranger's last item, or the last item after a clear: silence.
         assert!(m.item(GCS, &items[0], false, &env(), 1.0).0.is_empty());
+        let stray = attitude(1, 1.0, 5.0, 0.0);
+        assert!(m.item(GCS, &stray, false, &env(), 1.0).0.is_empty());
         let other = Sender { peer: 8, ..GCS };
         assert!(m.item(other, &items[1], false, &env(), 1.0).0.is_empty());
         m.clear(GCS, MavMissionType::MAV_MISSION_TYPE_MISSION, false);
