@@ -45,8 +45,6 @@ pub struct Profile {
     pub stops: Option<Stops>,
     /// Initial angles ε, θ, ψ, rad (at rest).
     pub initial: [f64; 3],
-    /// Saturation the autopilot applies to its control signals v1, v2, u2 (the paper's ±20).
-    pub control_limit: f64,
 }
 
 /// Sensor model: encoder quantisation, Gaussian noise, and whether rates are measured.
@@ -215,10 +213,6 @@ impl Profile {
         }
         if let Some(s) = &self.stops {
             s.validate(o, &self.initial)?;
-        }
-        let u = self.control_limit;
-        if u.is_nan() || u <= 0.0 {
-            return Err(invalid(o, "control_limit", u, "> 0 (inf = no saturation)"));
         }
         Ok(())
     }

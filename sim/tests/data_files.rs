@@ -101,7 +101,6 @@ fn paper_profile_is_the_idealised_setting() {
     assert_eq!(p.rotors.lag_tau, 0.0);
     assert_eq!(p.stops, None);
     assert_eq!(p.initial, [0.0; 3]);
-    assert_eq!(p.control_limit, 20.0);
 }
 
 #[test]
@@ -116,13 +115,12 @@ fn rig_profile_has_the_quanser_numbers() {
     assert!((s.pitch_max.to_degrees() - 32.0).abs() < 1e-9);
     assert_eq!(s.pitch_min, -s.pitch_max);
     assert_eq!(p.initial, [s.elevation_min, 0.0, 0.0]);
-    assert!((p.control_limit - 2.0 * p.rotors.thrust_max).abs() < 1e-12);
 }
 
 #[test]
 fn omitted_rotor_limits_mean_unlimited() {
     let p = Profile::from_toml_str(
-        "name = \"x\"\ndescription = \"d\"\ninitial = [0.0, 0.0, 0.0]\ncontrol_limit = 1.0\n\
+        "name = \"x\"\ndescription = \"d\"\ninitial = [0.0, 0.0, 0.0]\n\
          [sensors]\nrates_available = false\n",
     )
     .unwrap();
@@ -242,7 +240,7 @@ fn unknown_fields_are_refused_by_name() {
         "lag_tau = 0.05\nlag_tau_s = 1.0",
     ));
     assert!(e.contains("lag_tau_s"), "{e}");
-    let e = profile_error(&rig_with("control_limit", "colour = 1\ncontrol_limit"));
+    let e = profile_error(&rig_with("physics_rate_hz", "colour = 1\nphysics_rate_hz"));
     assert!(e.contains("colour"), "{e}");
     let e =
         Scenario::from_toml_str("name = \"x\"\ndescription = \"d\"\nduration = 1.0\nmass = 2.0\n")
@@ -301,16 +299,6 @@ fn nan_and_out_of_range_profile_values_name_the_field() {
             "initial = [-0.48, 0.0, 0.0]",
             "initial = [-0.48, 0.0, inf]",
             "initial[travel]",
-        ),
-        (
-            "control_limit = 5.7",
-            "control_limit = nan",
-            "control_limit",
-        ),
-        (
-            "control_limit = 5.7",
-            "control_limit = 0.0",
-            "control_limit",
         ),
     ];
     for (from, to, field) in cases {

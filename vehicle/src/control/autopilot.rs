@@ -11,20 +11,26 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AutopilotConfig {
-    /// Saturation of each control signal v1, v2, u2, N (the paper's ±20).
+    /// Saturation of each control signal v1, v2, u2, N (the paper's ±20). A design ceiling:
+    /// a vehicle flying a profile uses at most what both rotors give together
+    /// (`eval::run::gains_for_profile`).
     pub signal_limit: f64,
     /// Lower bound used for cos ε in eqs (5)–(6), guarding the division as cos ε → 0.
     pub cos_min: f64,
     /// Smallest |v1| used in eqs (5)–(6), N, with the sign of v1 kept: guards the division
     /// in eq. (6) at v1 = 0 (see [`guarded_collective`]).
     pub v1_min: f64,
-    /// Limit on the pitch command |θ*|, rad.
+    /// Limit on the pitch command |θ*|, rad. A design ceiling: a vehicle flying a profile with
+    /// pitch stops keeps the command 10 % inside the nearer stop.
     pub pitch_limit: f64,
     /// Natural frequency of the critically damped θ* command filter, rad/s.
     pub pitch_filter_omega: f64,
-    /// Smallest rotor force the autopilot commands, N (−∞ when unlimited).
+    /// Smallest rotor force the autopilot commands, N (−∞ when unlimited). The plant's, never
+    /// a gain: not in gains files, set from the profile's rotors.
+    #[serde(skip)]
     pub rotor_min: f64,
-    /// Largest rotor force the autopilot commands, N (+∞ when unlimited).
+    /// Largest rotor force the autopilot commands, N (+∞ when unlimited); like `rotor_min`.
+    #[serde(skip)]
     pub rotor_max: f64,
 }
 

@@ -229,6 +229,31 @@ pub struct FreeGain {
 pub trait Tunable {
     /// The gains the tuner may change, with their search ranges, in a fixed order.
     fn free_gains(&self) -> Vec<FreeGain>;
-    /// Set the gains in the order of [`Tunable::free_gains`]; `values.len()` equals its length.
+    /// Set the gains in the order of [`Tunable::free_gains`]; `values.len()` equals its length
+    /// (callers go through [`Tunable::try_set_free_gains`], which checks it).
     fn set_free_gains(&mut self, values: &[f64]);
+
+    /// [`Tunable::set_free_gains`], refusing a slice whose length is not the number of free
+    /// gains (a partial update would leave the other gains silently as they were).
+    fn try_set_free_gains(&mut self, values: &[f64]) -> Result<(), WrongGainCount> {
+        let expected = self.free_gains().len();
+        if values.len() != expected {
+            return Err(WrongGainCount {
+                expected,
+                got: values.len(),
+            });
+        }
+        self.set_free_gains(values);
+        Ok(())
+    }
+}
+
+/// A list of free gains of the wrong length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{got} free gain values for a controller with {expected} free gains")]
+pub struct WrongGainCount {
+    /// The controller's number of free gains.
+    pub expected: usize,
+    /// The number given.
+    pub got: usize,
 }

@@ -73,10 +73,18 @@ const TUNED: &[(&str, &str)] = &[
 
 impl Gains {
     /// The checked-in tuned gains for a built-in profile, or `None` for another profile.
+    ///
+    /// # Panics
+    /// When a checked-in file does not parse, with its path and TOML's line and column: the
+    /// files are compiled in, so that is a defect of the build (which
+    /// `checked_in_tuned_gains_parse_and_build` keeps from being shipped), never flown on
+    /// defaults in its place.
     pub fn tuned(profile: &str) -> Option<Self> {
-        let (_, text) = TUNED.iter().find(|(name, _)| *name == profile)?;
-        // The files are checked by a test; a broken one falls back to the defaults.
-        Some(Self::from_toml_str(text).unwrap_or_default())
+        let (name, text) = TUNED.iter().find(|(name, _)| *name == profile)?;
+        match Self::from_toml_str(text) {
+            Ok(g) => Some(g),
+            Err(e) => panic!("built-in gains file vehicle/gains/{name}.toml: {e}"),
+        }
     }
 
     /// Parse a gains file's text.
@@ -185,6 +193,35 @@ mod tests {
             }
         }
         assert!(Gains::tuned("nope").is_none());
+    }
+
+    #[test]
+    fn gains_files_hold_no_plant_limits() {
+        // The rotor limits are the profile's (eval::run::gains_for_profile), never a gain.
+        let e = Gains::from_toml_str("[autopilot]\nrotor_max = 2.85\n").unwrap_err();
+        assert!(e.contains("rotor_max") && e.contains("line 2"), "{e}");
+        assert!(!Gains::default().to_toml().contains("rotor_"));
+    }
+
+    #[test]
+    fn free_gains_of_the_wrong_length_are_refused_and_change_nothing() {
+        for name in CONTROLLERS {
+            let mut g = Gains::default();
+            let before = g.clone();
+            let t = tunable(name, &mut g).unwrap();
+            let values: Vec<f64> = t.free_gains().iter().map(|f| f.value).collect();
+            let e = t.try_set_free_gains(&values[1..]).unwrap_err();
+            assert_eq!(
+                (e.expected, e.got),
+                (values.len(), values.len() - 1),
+                "{name}"
+            );
+            assert_eq!(g, before, "{name}");
+            tunable(name, &mut g)
+                .unwrap()
+                .try_set_free_gains(&values)
+                .unwrap();
+        }
     }
 
     #[test]

@@ -278,7 +278,7 @@ impl MonteCarlo {
     /// The flight envelope of this study's profile and autopilot.
     pub fn envelope(&self) -> Envelope {
         let g = gains_for_profile(&self.gains, &self.profile);
-        Envelope::of(&self.profile, g.autopilot.pitch_limit)
+        Envelope::of(&self.profile, &g.autopilot)
     }
 
     /// Whether draw `d` is feasible (its plant with the scenario's factors, its disturbances

@@ -103,14 +103,19 @@ pub struct RunResult {
     pub samples: Vec<Sample>,
 }
 
-/// The autopilot limits a vehicle flying this profile would be configured with: the
-/// profile's control-signal saturation and rotor limits, and a pitch command kept 10 % inside
-/// the pitch stops where there are stops; and, when the gains fly the flight reference, its
-/// acceleration and jerk limits derived from Table 1's model and those autopilot limits
-/// ([`FlightLimits::derive`]). Gains flying the paper's reference (no limits) keep it.
+/// The gains with the limits a vehicle flying this profile is configured with. This is the
+/// one place where the plant's physics meet the gains: the rotor limits are the profile's;
+/// the control-signal saturation is the gains' ceiling (the paper's ±20) capped at what both
+/// rotors give together (2 × 2.85 N = 5.7 N on the rig); the pitch command is kept 10 %
+/// inside the pitch stops where there are stops; and, when the gains fly the flight
+/// reference, its acceleration and jerk limits are derived from Table 1's model and those
+/// autopilot limits ([`FlightLimits::derive`]). Gains flying the paper's reference (no
+/// limits) keep it.
 pub fn gains_for_profile(gains: &Gains, profile: &Profile) -> Gains {
     let mut g = gains.clone();
-    g.autopilot.signal_limit = profile.control_limit;
+    let rotors = &profile.rotors;
+    let both_rotors = 2.0 * rotors.thrust_max.max(-rotors.thrust_min);
+    g.autopilot.signal_limit = g.autopilot.signal_limit.min(both_rotors);
     g.autopilot.rotor_min = profile.rotors.thrust_min;
     g.autopilot.rotor_max = profile.rotors.thrust_max;
     if let Some(stops) = &profile.stops {

@@ -8,6 +8,7 @@
 //! θ = atan(v2 / (v1 cos ε)) (eq. 6 with S = sgn v1 of eq. 5), u1 = v1 / cos θ and the rotor
 //! forces F_f = (u1 + u2) / 2, F_b = (u1 − u2) / 2.
 
+use crate::control::autopilot::AutopilotConfig;
 use heli_sim::{DisturbanceKind, HeliParams, Profile, Scenario};
 use serde::Serialize;
 
@@ -107,14 +108,15 @@ pub struct Envelope {
 }
 
 impl Envelope {
-    /// The envelope of `profile` with the autopilot's pitch command limit `pitch_limit`
-    /// (used only without pitch stops).
-    pub fn of(profile: &Profile, pitch_limit: f64) -> Self {
+    /// The envelope of `profile` flown with `autopilot`, the limits
+    /// [`gains_for_profile`](super::run::gains_for_profile) gives for it (its pitch command
+    /// limit is used only without pitch stops).
+    pub fn of(profile: &Profile, autopilot: &AutopilotConfig) -> Self {
         let stops = profile.stops.as_ref();
         Self {
             thrust: (profile.rotors.thrust_min, profile.rotors.thrust_max),
-            signal_limit: profile.control_limit,
-            pitch: stops.map_or(pitch_limit, |s| (-s.pitch_min).min(s.pitch_max)),
+            signal_limit: autopilot.signal_limit,
+            pitch: stops.map_or(autopilot.pitch_limit, |s| (-s.pitch_min).min(s.pitch_max)),
             table: stops
                 .filter(|s| profile.initial[0] <= s.elevation_min + 1e-9)
                 .map(|s| s.elevation_min),
@@ -187,12 +189,18 @@ mod tests {
         Scenario::builtin("nominal").unwrap()
     }
 
+    fn envelope(profile: &str) -> Envelope {
+        let profile = Profile::builtin(profile).unwrap();
+        let g = super::super::run::gains_for_profile(&Default::default(), &profile);
+        Envelope::of(&profile, &g.autopilot)
+    }
+
     fn paper() -> Envelope {
-        Envelope::of(&Profile::builtin("paper").unwrap(), 1.2)
+        envelope("paper")
     }
 
     fn rig() -> Envelope {
-        Envelope::of(&Profile::builtin("rig").unwrap(), 1.2)
+        envelope("rig")
     }
 
     #[test]

@@ -431,7 +431,7 @@ fn search(
     let with = |x: &[f64]| -> anyhow::Result<Gains> {
         let mut g = base.clone();
         let values: Vec<f64> = free.iter().zip(x).map(|(f, &xi)| decode(f, xi)).collect();
-        tunable(controller, &mut g)?.set_free_gains(&values);
+        tunable(controller, &mut g)?.try_set_free_gains(&values)?;
         Ok(g)
     };
     let score = |xs: &[Vec<f64>]| -> Vec<f64> {

@@ -96,13 +96,18 @@ mod tests {
 
     #[test]
     fn profile_limits_are_applied() {
+        // The rig's rotors (±2.85 N) cap the gains' ±20 at what both give together.
         let rig = Profile::builtin("rig").unwrap();
         let g = profile_gains(&rig);
-        assert_eq!(g.autopilot.signal_limit, rig.control_limit);
+        assert!((g.autopilot.signal_limit - 5.7).abs() < 1e-12);
         assert_eq!(g.autopilot.rotor_max, rig.rotors.thrust_max);
         let s = load_params(&rig, None, None);
         let i = s.store.index_of("AP_SIG_LIM").unwrap();
-        assert_eq!(s.store.value(i), Some(rig.control_limit));
+        assert_eq!(s.store.value(i), Some(g.autopilot.signal_limit));
+        // The paper's unlimited rotors leave the paper's ±20 of the gains.
+        let g = profile_gains(&paper());
+        assert_eq!(g.autopilot.signal_limit, 20.0);
+        assert_eq!(g.autopilot.rotor_max, f64::INFINITY);
     }
 
     fn tmp(tag: &str) -> PathBuf {
