@@ -49,8 +49,15 @@ pub struct LqrConfig {
     /// (measured on the nominal steps: ζ_e 0.35 at 0.6 rad, 0.88 at 1.2 rad). Default 0.6,
     /// about the rig's pitch stops (±32°).
     pub pitch_limit: f64,
-    /// The nominal model the LQR is designed on (Table 1 by default).
+    /// The nominal model the LQR is designed on: Table 1 (`HeliParams::default`) unless a
+    /// gains file gives another `[lqr.model]`; written to a file only when it differs, so the
+    /// checked-in gains do not repeat Table 1.
+    #[serde(skip_serializing_if = "is_table1")]
     pub model: HeliParams,
+}
+
+fn is_table1(model: &HeliParams) -> bool {
+    *model == HeliParams::default()
 }
 
 impl Default for LqrConfig {

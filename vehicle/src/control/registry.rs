@@ -204,6 +204,16 @@ mod tests {
     }
 
     #[test]
+    fn the_lqr_design_model_is_written_only_when_it_is_not_table_1() {
+        assert!(!Gains::default().to_toml().contains("lqr.model"));
+        let mut g = Gains::default();
+        g.lqr.model.m_h *= 1.1;
+        let text = g.to_toml();
+        assert!(text.contains("[lqr.model]"), "{text}");
+        assert_eq!(Gains::from_toml_str(&text).unwrap(), g);
+    }
+
+    #[test]
     fn free_gains_of_the_wrong_length_are_refused_and_change_nothing() {
         for name in CONTROLLERS {
             let mut g = Gains::default();
