@@ -155,8 +155,7 @@ impl Rig {
         for e in self.vehicle.take_effects() {
             match e {
                 Effect::SetSigning(key) => self.core.set_signing(key),
-                Effect::SetTarget { .. }
-                | Effect::Arm
+                Effect::Arm
                 | Effect::Disarm
                 | Effect::SetController(_)
                 | Effect::SetGains(_)

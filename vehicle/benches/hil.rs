@@ -1,6 +1,6 @@
 //! Speed of the lockstep HIL round trip across the process boundary (docs/performance.md,
 //! "HIL lockstep"): one 10 ms control period of `it2` on the `paper` nominal scenario —
-//! pilot tick + plant step — with the plant in process (`SimPlant`) and with the plant in a
+//! the vehicle core's pilot path (`onboard::fly_period`) + plant step — with the plant in process (`SimPlant`) and with the plant in a
 //! separate `heli-sim serve` process over UDP loopback (`HilPlant`), measured side by side
 //! in one run. Control periods per second / 100 = the real-time factor at 100 Hz.
 //!
@@ -15,37 +15,35 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use heli_sim::{HeliParams, Profile, Scenario};
 use heli_vehicle::control::registry::Gains;
 use heli_vehicle::eval::run::gains_for_profile;
-use heli_vehicle::pilot::Pilot;
+use heli_vehicle::onboard::scheduled::Scheduled;
 use heli_vehicle::plant::hil::{HilConfig, HilPlant, encoders_of};
-use heli_vehicle::plant::{Plant, PlantMeasurement, SimPlant};
+use heli_vehicle::plant::{Plant, SimPlant};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 const DT: f64 = 0.01;
 
-struct Loop<P: Plant> {
+struct Loop<P: Plant + 'static> {
     plant: P,
-    pilot: Pilot,
-    m: PlantMeasurement,
+    flight: Scheduled,
 }
 
-impl<P: Plant> Loop<P> {
+impl<P: Plant + 'static> Loop<P> {
     fn new(mut plant: P, profile: &Profile, scenario: &Scenario) -> Self {
         let m = plant.measure();
         let schedule = heli_vehicle::eval::run::schedule(scenario);
         let gains = gains_for_profile(&Gains::tuned(&profile.name).unwrap_or_default(), profile);
-        let pilot = Pilot::new("it2", gains, &m)
-            .expect("controller builds")
-            .with_schedule(schedule);
+        let flight = Scheduled::new("it2", gains, schedule, &m, scenario.duration)
+            .expect("controller builds");
         plant.set_armed(true);
-        Self { plant, pilot, m }
+        Self { plant, flight }
     }
 
     fn period(&mut self) {
-        let o = self.pilot.tick(&self.m, DT);
-        self.plant.step(o.front, o.back, DT).expect("plant step");
-        self.m = self.plant.measure();
+        self.flight
+            .period(&mut self.plant, DT, |f| f)
+            .expect("plant step");
     }
 }
 

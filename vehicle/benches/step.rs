@@ -1,6 +1,7 @@
 //! Speed of the closed loop (docs/performance.md): one 10 ms control period — the plant's
-//! RK4 sub-steps at 1 kHz and its sensor read, then the pilot's tick (estimator, reference
-//! filter, controller) — per registered controller; the plant alone as the baseline; and
+//! RK4 sub-steps at 1 kHz and its sensor read, then the vehicle core's pilot path
+//! (`onboard::fly_period`: estimator, reference filter, controller, metrics) — per
+//! registered controller; the plant alone as the baseline; and
 //! whole 10 s runs of the nominal scenario (what `evaluate` and `montecarlo` pay per run).
 //!
 //! Each iteration is one period along the nominal scenario's real trajectory: the loop
@@ -17,8 +18,8 @@ use heli_sim::{HeliParams, Profile, Scenario};
 use heli_vehicle::control::registry::{CONTROLLERS, Gains};
 use heli_vehicle::eval::run::gains_for_profile;
 use heli_vehicle::eval::{RunSpec, run};
-use heli_vehicle::pilot::Pilot;
-use heli_vehicle::plant::{Plant, PlantMeasurement, SimPlant};
+use heli_vehicle::onboard::scheduled::Scheduled;
+use heli_vehicle::plant::{Plant, SimPlant};
 use std::hint::black_box;
 
 /// Control period, s (Table 2: 100 Hz).
@@ -31,11 +32,11 @@ fn gains(profile: &Profile) -> Gains {
     Gains::tuned(&profile.name).unwrap_or_default()
 }
 
-/// The nominal scenario's closed loop, as `eval::run` sets it up.
+/// The nominal scenario's closed loop, as `eval::run` sets it up, through the vehicle core's
+/// pilot path (`onboard::fly_period`: pilot tick and metrics).
 struct Episode {
     plant: SimPlant,
-    pilot: Pilot,
-    m: PlantMeasurement,
+    flight: Scheduled,
     k: usize,
 }
 
@@ -46,13 +47,12 @@ impl Episode {
             SimPlant::for_scenario(profile, &scenario, &HeliParams::default(), 0).expect("plant");
         let m = plant.measure();
         let schedule = heli_vehicle::eval::run::schedule(&scenario);
-        let pilot = Pilot::new(controller, gains_for_profile(&gains(profile), profile), &m)
-            .expect("controller builds")
-            .with_schedule(schedule);
+        let gains = gains_for_profile(&gains(profile), profile);
+        let flight = Scheduled::new(controller, gains, schedule, &m, scenario.duration)
+            .expect("controller builds");
         Self {
             plant,
-            pilot,
-            m,
+            flight,
             k: 0,
         }
     }
@@ -60,9 +60,10 @@ impl Episode {
     /// One period: tick the pilot on the last measurement, step the plant, measure.
     /// Returns the rotor commands sent.
     fn step(&mut self) -> (f64, f64) {
-        let out = self.pilot.tick(&self.m, DT);
-        self.plant.step(out.front, out.back, DT);
-        self.m = self.plant.measure();
+        let out = self
+            .flight
+            .period(&mut self.plant, DT, |f| f)
+            .expect("the simulator cannot fail");
         self.k += 1;
         (out.front, out.back)
     }

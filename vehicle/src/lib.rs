@@ -2,7 +2,22 @@
 //!
 //! - [`control`]: the pure control library (reference generator, decoupling autopilot, the
 //!   paper's adaptive interval type-2 fuzzy controller and its baselines).
-//! - [`plant`]: the seam to what flies; [`pilot`]: estimator + reference + controller.
+//! - [`onboard`]: the pure vehicle core, [`onboard::VehicleCore`]: one `step(inputs, now,
+//!   dt)` per control period owning the protocol state machine ([`mav`]), the [`pilot`]
+//!   (estimator + reference + controller), the health monitor ([`health`]) and the metrics
+//!   ([`eval::metrics`]), with the one armed state and the one copy of the set-points. No
+//!   sockets, clock or files: it returns the rotor command, the messages to send and
+//!   requests (save the parameters, set the signing key) whose outcome the driver reports
+//!   back.
+//! - [`run`]: `heli-vehicle run`, the thin driver around the core (sockets through [`link`],
+//!   the pacer, the [`plant`], the parameter file).
+//! - [`eval`]: `evaluate`, `tune`, `montecarlo`. They have no ground station, so they fly
+//!   the core's pilot path alone ([`onboard::fly_period`]) on a set-point schedule, with
+//!   the same metrics accumulator as the vehicle's telemetry; the benches and the HIL
+//!   lockstep test do the same ([`onboard::scheduled`]). The controllers' unit tests
+//!   (`control::pid::test_loop`) drive a bare controller on the exact model instead: a test
+//!   of the law, with no sensors, estimator or pilot.
+//! - [`plant`]: the seam to what flies (in-process simulator or a HIL link).
 //! - [`link`]: the UDP MAVLink link layer (peers, signing, `.tlog`).
 //! - [`health`]: the link's, pacer's and plant's counters as SYS_STATUS and STATUSTEXT.
 
@@ -11,6 +26,7 @@ pub mod eval;
 pub mod health;
 pub mod link;
 pub mod mav;
+pub mod onboard;
 pub mod params;
 pub mod pilot;
 pub mod plant;

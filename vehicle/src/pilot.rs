@@ -78,6 +78,14 @@ impl Pilot {
         out
     }
 
+    /// One control period towards the set-points `target` (ε, ψ), rad: the vehicle core
+    /// hands in the state machine's set-points at every period, so that they are kept in one
+    /// place ([`crate::onboard`]); the references follow them through the filter.
+    pub fn fly(&mut self, m: &PlantMeasurement, target: (f64, f64), dt: f64) -> Output {
+        self.reference.set_target(target.0, target.1);
+        self.tick(m, dt)
+    }
+
     /// Move the set-points (rad); the references follow through the filter.
     pub fn set_target(&mut self, elevation: f64, travel: f64) {
         self.reference.set_target(elevation, travel);

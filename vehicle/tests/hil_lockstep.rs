@@ -15,7 +15,7 @@ use heli_sim::serve::{ServeOptions, serve};
 use heli_sim::{HeliParams, Profile, Scenario};
 use heli_vehicle::control::registry::Gains;
 use heli_vehicle::eval::run::gains_for_profile;
-use heli_vehicle::pilot::Pilot;
+use heli_vehicle::onboard::scheduled::Scheduled;
 use heli_vehicle::plant::hil::{HilConfig, HilPlant, encoders_of};
 use heli_vehicle::plant::{Plant, PlantError, SimPlant};
 use std::sync::Arc;
@@ -35,22 +35,13 @@ fn fly(
     let gains = gains_for_profile(&Gains::tuned(&profile.name).unwrap(), profile);
     let first = plant.measure();
     let schedule = heli_vehicle::eval::run::schedule(scenario);
-    let mut pilot = Pilot::new("it2", gains, &first)
-        .unwrap()
-        .with_schedule(schedule);
+    let mut flight = Scheduled::new("it2", gains, schedule, &first, scenario.duration).unwrap();
     plant.set_armed(true);
-    let mut m = first;
+    let wire = |f: f64| if f32_wire { f as f32 as f64 } else { f };
     let mut out = Vec::new();
     for _ in 0..(scenario.duration / DT).round() as usize {
-        let o = pilot.tick(&m, DT);
-        let (f, b) = if f32_wire {
-            (o.front as f32 as f64, o.back as f32 as f64)
-        } else {
-            (o.front, o.back)
-        };
-        plant.step(f, b, DT).expect("plant step");
-        m = plant.measure();
-        out.push(m.angles);
+        flight.period(plant, DT, wire).expect("plant step");
+        out.push(flight.measured().angles);
     }
     out
 }

@@ -1,8 +1,16 @@
 //! The paper's performance indices (eq. 31) and the extra figures the evaluation reports,
 //! accumulated sample by sample, and the one pitch reference every controller's e_θ is
 //! measured against.
+//!
+//! One accumulator for every closed loop: `evaluate`'s tables and the vehicle's telemetry
+//! (NAMED_VALUE ZETA_E/ZETA_C, through [`crate::onboard`]) both add [`TickSignals::of`] to a
+//! [`MetricsAccumulator`]. The errors are e = x − (ε*, θ_ref, ψ*) with the common θ_ref of
+//! [`reference_pitch`] (docs/control.md §7) in both; what x and the plant behind θ_ref are is
+//! the [`ErrorBasis`]: the evaluation takes the simulator's true angles, the run's true plant
+//! and the disturbances acting; the vehicle, which knows neither, its measured angles and
+//! the nominal model of Table 1 with no disturbance.
 
-use crate::control::RefPoint;
+use crate::control::{Output, RefPoint, Reference};
 use heli_sim::{DisturbanceKind, HeliParams, Scenario};
 use serde::{Deserialize, Serialize};
 
@@ -167,11 +175,39 @@ pub struct MetricsAccumulator {
     pitch_ok: bool,
 }
 
+/// What a tick's errors are taken on (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorBasis<'a> {
+    /// ε, θ, ψ, rad: the true angles (evaluation) or the measured ones (vehicle).
+    pub angles: [f64; 3],
+    /// The plant θ_ref is computed on.
+    pub params: &'a HeliParams,
+    /// Acceleration disturbances acting (d_ε, d_θ, d_ψ), rad/s².
+    pub accel_disturbance: [f64; 3],
+    /// Rotor forces produced, N; `None`: the ones commanded this tick.
+    pub rotors: Option<(f64, f64)>,
+}
+
+impl<'a> ErrorBasis<'a> {
+    /// The vehicle's basis: measured `angles`, θ_ref on `model` with no disturbance known,
+    /// the commanded rotor forces.
+    pub fn measured(angles: [f64; 3], model: &'a HeliParams) -> Self {
+        Self {
+            angles,
+            params: model,
+            accel_disturbance: [0.0; 3],
+            rotors: None,
+        }
+    }
+}
+
 /// One tick's signals, as the accumulator needs them.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TickSignals {
     /// Time at the start of the tick, s.
     pub t: f64,
+    /// References the errors are taken against: ε*, θ_ref, ψ*, rad.
+    pub references: [f64; 3],
     /// Tracking errors of ε, θ, ψ, rad.
     pub errors: [f64; 3],
     /// v1, v2, u2, N.
@@ -182,6 +218,34 @@ pub struct TickSignals {
     pub pitch: f64,
     /// The controller reported a fault.
     pub fault: bool,
+}
+
+impl TickSignals {
+    /// The signals of a pilot period at time `t` that gave `out` with the reference
+    /// `reference` in force: e = x − (ε*, θ_ref, ψ*) on `basis` (eq. 31's integrands).
+    pub fn of(t: f64, reference: &Reference, out: &Output, basis: &ErrorBasis<'_>) -> Self {
+        let pitch_ref = reference_pitch(
+            basis.params,
+            &reference.elevation,
+            &reference.travel,
+            basis.accel_disturbance,
+        );
+        let references = [reference.elevation.pos, pitch_ref, reference.travel.pos];
+        let a = basis.angles;
+        Self {
+            t,
+            references,
+            errors: [
+                a[0] - references[0],
+                a[1] - references[1],
+                a[2] - references[2],
+            ],
+            controls: [out.v1, out.v2, out.u2],
+            rotors: basis.rotors.unwrap_or((out.front, out.back)),
+            pitch: a[1],
+            fault: out.fault.is_some(),
+        }
+    }
 }
 
 impl MetricsAccumulator {
@@ -228,6 +292,12 @@ impl MetricsAccumulator {
         }
         self.faults += u32::from(s.fault);
         self.pitch_ok &= s.pitch.abs() <= self.cfg.pitch_bound;
+    }
+
+    /// Running ζ_e and ζ_c over the ticks added so far whose signals were all finite (what
+    /// telemetry shows: one bad tick does not blank it; [`Self::finish`] reports NaN then).
+    pub fn zeta(&self) -> (f64, f64) {
+        (self.zeta_e, self.zeta_c)
     }
 
     /// The figures of the run so far.

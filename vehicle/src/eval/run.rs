@@ -1,13 +1,17 @@
 //! One closed-loop run: a scenario flown by a controller on the simulated plant under a
 //! profile, producing the paper's metrics and, on request, the time series of its figures.
 //! Deterministic: the same spec and seed give bit-identical results.
+//!
+//! No MAVLink here: the run flies the vehicle core's pilot path ([`fly_period`], what
+//! [`crate::onboard::VehicleCore`] runs each armed tick) with the scenario's set-point
+//! schedule in place of the ground station, and the same metrics accumulator as telemetry.
 
 use super::metrics::{
-    Metrics, MetricsAccumulator, MetricsConfig, TickSignals, acceleration_disturbance,
-    reference_pitch,
+    ErrorBasis, Metrics, MetricsAccumulator, MetricsConfig, acceleration_disturbance,
 };
 use crate::control::reference::{FlightLimits, SetpointStep};
 use crate::control::registry::Gains;
+use crate::onboard::fly_period;
 use crate::pilot::Pilot;
 use crate::plant::{Plant, SimPlant};
 use heli_sim::{HeliParams, Profile, Scenario};
@@ -224,39 +228,26 @@ pub fn run_with_extras(spec: &RunSpec<'_>) -> anyhow::Result<(RunResult, RunExtr
     let mut saturated_ticks = 0usize;
     let mut late = std::collections::VecDeque::with_capacity(spec.extra_delay + 1);
     for _ in 0..ticks {
-        let out = pilot.tick(&m, dt);
-        saturated_ticks += usize::from(out.limits.iter().any(|l| l.any()));
         let truth = *plant.simulator().state();
-        let reference = pilot.reference();
         // e_θ against the one pitch the reference needs on this plant, not this
-        // controller's own θ* (docs/control.md §7).
-        let pitch_ref = reference_pitch(
-            &params,
-            &reference.elevation,
-            &reference.travel,
-            acceleration_disturbance(spec.scenario, m.t),
-        );
-        let refs = [reference.elevation.pos, pitch_ref, reference.travel.pos];
-        let errors = [truth[0] - refs[0], truth[1] - refs[1], truth[2] - refs[2]];
-        let rotors = plant.simulator().rotor_forces();
-        let signals = TickSignals {
-            t: m.t,
-            errors,
-            controls: [out.v1, out.v2, out.u2],
-            rotors,
-            pitch: truth[1],
-            fault: out.fault.is_some(),
+        // controller's own θ* (docs/control.md §7); the true angles, not the measured ones.
+        let basis = ErrorBasis {
+            angles: [truth[0], truth[1], truth[2]],
+            params: &params,
+            accel_disturbance: acceleration_disturbance(spec.scenario, m.t),
+            rotors: Some(plant.simulator().rotor_forces()),
         };
-        acc.add(&signals, dt);
+        let (out, signals) = fly_period(&mut pilot, &mut acc, &m, None, &basis, dt);
+        saturated_ticks += usize::from(out.limits.iter().any(|l| l.any()));
         extras.max_pitch = extras.max_pitch.max(truth[1].abs());
         if spec.record {
             samples.push(Sample {
                 t: m.t,
                 angles: [truth[0], truth[1], truth[2]],
-                references: refs,
-                errors,
+                references: signals.references,
+                errors: signals.errors,
                 controls: signals.controls,
-                rotors: [rotors.0, rotors.1],
+                rotors: [signals.rotors.0, signals.rotors.1],
                 weights: pilot.weights(),
             });
         }

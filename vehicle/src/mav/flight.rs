@@ -292,8 +292,8 @@ impl VehicleLink {
     }
 
     pub(super) fn set_target(&mut self, elevation: f64, travel: f64) {
+        // The one copy of the set-points: the vehicle core hands them to the pilot each tick.
         self.flight.target = (elevation, travel);
-        self.effects.push(Effect::SetTarget { elevation, travel });
     }
 
     /// A ground station's HEARTBEAT.

@@ -1,7 +1,9 @@
 //! The vehicle's MAVLink protocol as a pure state machine: messages and the vehicle clock in,
-//! messages and [`Effect`]s out. No sockets, no clock reads: `heli-vehicle run` feeds it what
-//! the link receives and a [`Snapshot`] of the control loop each tick, sends what it returns
-//! and applies the effects to the pilot and the link. Tests drive it the same way.
+//! messages and [`Effect`]s out. No sockets, no clock reads. It lives inside the vehicle core
+//! ([`crate::onboard::VehicleCore`]), which feeds it the received messages and a [`Snapshot`]
+//! of the control loop each tick and applies its effects before the same call returns; its
+//! set-points ([`VehicleLink::target`]) are the vehicle's only copy. Tests drive it alone the
+//! same way.
 //!
 //! - [`VehicleLink`]: the whole state; message dispatch in [`dispatch`].
 //! - [`flight`]: modes, arming, LAND, the GCS-loss failsafe, setpoints.
@@ -54,9 +56,12 @@ pub struct Snapshot {
     pub reference: Reference,
     /// Last control output (rotor forces, virtual inputs, errors, θ*).
     pub output: Output,
+    /// Tracking errors e = x − (ε*, θ_ref, ψ*) of the measured angles, the common pitch
+    /// reference θ_ref on the nominal model (the errors ζ_e integrates), rad.
+    pub errors: [f64; 3],
     /// Adapted weights of the active controller.
     pub weights: Vec<f64>,
-    /// Running ζ_e = ∫(e_ε² + e_ψ² + e_θ²) dt since arming (eq. 31a).
+    /// Running ζ_e = ∫(e_ε² + e_ψ² + e_θ²) dt of [`Self::errors`] since arming (eq. 31a).
     pub zeta_e: f64,
     /// Running ζ_c = ∫(v1² + v2² + u2²) dt since arming (eq. 31b).
     pub zeta_c: f64,
@@ -81,13 +86,6 @@ pub enum Effect {
     Arm,
     /// Rotors off.
     Disarm,
-    /// Move the set-points (rad; travel unwrapped).
-    SetTarget {
-        /// ε target.
-        elevation: f64,
-        /// ψ target.
-        travel: f64,
-    },
     /// Switch the active controller (bumpless).
     SetController(&'static str),
     /// New gains (bumpless rebuild).
@@ -263,7 +261,8 @@ impl VehicleLink {
         self.send_all(msgs);
     }
 
-    fn take_out(&mut self) -> Vec<(Destination, Outbound)> {
+    /// What the state machine has to send (also what [`Self::announce`] queued).
+    pub(crate) fn take_out(&mut self) -> Vec<(Destination, Outbound)> {
         std::mem::take(&mut self.out)
     }
 }

@@ -236,9 +236,9 @@ impl VehicleLink {
                 let values = [
                     a[2],
                     self.flight.target.1,
-                    o.errors[0],
-                    o.errors[1],
-                    o.errors[2],
+                    snap.errors[0],
+                    snap.errors[1],
+                    snap.errors[2],
                     snap.zeta_e,
                     snap.zeta_c,
                     o.v1,

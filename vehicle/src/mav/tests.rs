@@ -22,6 +22,8 @@ pub(super) struct H {
     now: f64,
     snap: Snapshot,
     effects: Vec<Effect>,
+    /// The set-points last seen.
+    target: (f64, f64),
     seq: u8,
 }
 
@@ -46,19 +48,21 @@ impl H {
             now: 0.0,
             snap: Snapshot::default(),
             effects: Vec::new(),
+            target: (0.0, 0.0),
             seq: 0,
         }
     }
 
+    /// Take the effects, and fly perfectly: a new set-point is reached at once.
     fn absorb(&mut self) {
+        if self.v.target() != self.target {
+            self.target = self.v.target();
+            self.snap.angles[0] = self.target.0;
+            self.snap.angles[2] = self.target.1;
+        }
         for e in self.v.take_effects() {
-            match &e {
-                Effect::SetTarget { elevation, travel } => {
-                    self.snap.angles[0] = *elevation;
-                    self.snap.angles[2] = *travel;
-                }
-                Effect::Disarm => self.snap.rates = [0.0; 3],
-                _ => {}
+            if e == Effect::Disarm {
+                self.snap.rates = [0.0; 3];
             }
             self.effects.push(e);
         }

@@ -1,13 +1,16 @@
-//! The control loop of `heli-vehicle run`: one tick per control period of simulated time,
-//! in lockstep with the plant.
+//! The driver of `heli-vehicle run`: sockets, pacing, the plant and the parameter file
+//! around the pure vehicle core ([`VehicleCore`]), one tick per control period of
+//! simulated time, in lockstep with the plant.
 //!
 //! Each tick k (vehicle time t = k·dt, which is also `time_boot_ms`):
-//! 1. measure the plant; give the protocol state machine its tick (telemetry, mission,
-//!    failsafe, LAND) and send what it returns; apply its effects;
-//! 2. armed: one pilot step and one plant step with its rotor forces; disarmed: rotors off;
+//! 1. measure the plant; [`VehicleCore::step`] with the measurement and the link's
+//!    counters; send what it returns and execute its requests (save the parameters, set the
+//!    signing key), reporting their outcome back at once;
+//! 2. pass its rotor command to the plant (thrust, off, or held still) and report a plant
+//!    failure back to the core;
 //! 3. until the tick's wall deadline, serve the network: every received message goes
-//!    through the state machine at once, and its effects apply from the next tick (inputs
-//!    change only at tick boundaries, so a run is the same at any speed).
+//!    through [`VehicleCore::handle`] at once (answers are sent at once), at the next tick's
+//!    time: inputs change only at tick boundaries, so a run is the same at any speed.
 //!
 //! Disarmed, a plant with a rest position (a profile with stops: the rig on its table) is
 //! stepped with the rotors off and settles there; a plant without one (the `paper`
@@ -15,20 +18,16 @@
 
 use super::PlantChoice;
 use super::RunConfig;
-use super::indices::Indices;
 use super::pacer::{Pacer, Speed};
 use super::setup::{load_params, signing_key};
-use crate::control::Output;
-use crate::health::{Counters, Health, HealthMonitor};
-use crate::link::{DEFAULT_PEER_TIMEOUT, Destination, Inbound, Link, LinkConfig};
-use crate::mav::{Effect, Identity, Persistence, Snapshot, VehicleLink};
+use crate::link::{DEFAULT_PEER_TIMEOUT, Inbound, Link, LinkConfig};
+use crate::mav::{Identity, Persistence};
+use crate::onboard::{Decided, Inputs, Report, Request, Rotors, Setup, VehicleCore};
 use crate::params::file;
-use crate::pilot::Pilot;
 use crate::plant::hil::{DEFAULT_RETRY, HilConfig, HilPlant};
 use crate::plant::monitor::Monitor;
-use crate::plant::{Plant, PlantError, PlantMeasurement, SimPlant};
-use heli_protocol::dialect::MavSeverity;
-use heli_protocol::{Outbound, ids};
+use crate::plant::{Plant, SimPlant};
+use heli_protocol::ids;
 use std::future::Future;
 use std::path::PathBuf;
 
@@ -41,28 +40,12 @@ pub struct Summary {
     pub ticks: u64,
 }
 
-/// Everything the loop works on.
+/// What the driver works on: the core and what it cannot touch itself.
 struct Flight {
+    core: VehicleCore,
     plant: Box<dyn Plant>,
-    hold_when_disarmed: bool,
-    pilot: Pilot,
-    vehicle: VehicleLink,
     link: Link,
     persist: Option<PathBuf>,
-    /// Accepted parameter changes not yet written: saved once at the next tick, however
-    /// many arrived (a PARAM_SET flood costs one write per tick, not one per message).
-    save_due: bool,
-    armed: bool,
-    last: Output,
-    indices: Indices,
-    measured: PlantMeasurement,
-    monitor: HealthMonitor,
-    health: Health,
-    /// Why the parameter file cannot be used (for SYS_STATUS's texts), if it cannot.
-    params_problem: Option<String>,
-    /// The plant failed (latched): why, for the snapshot, SYS_STATUS and refusals.
-    plant_fault: Option<String>,
-    plausibility: Option<Monitor>,
 }
 
 /// Build the plant, the pilot, the state machine and the link from `cfg`, then fly until
@@ -125,17 +108,21 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
     };
     fly(
         FlyParts {
-            monitor: matches!(cfg.plant, PlantChoice::Hil(_)).then(|| Monitor::new(profile.stops)),
             plant,
-            hold_when_disarmed: profile.stops.is_none(),
-            store: start.store,
             persist: start.persist,
-            persistence,
-            rest_elevation: profile.stops.map(|s| s.elevation_min),
-            notes: start.notes,
-            params_problem,
-            id,
             link,
+            setup: Setup {
+                id,
+                store: start.store,
+                persistence,
+                rest_elevation: profile.stops.map(|s| s.elevation_min),
+                hold_when_disarmed: profile.stops.is_none(),
+                monitor: matches!(cfg.plant, PlantChoice::Hil(_))
+                    .then(|| Monitor::new(profile.stops)),
+                notes: start.notes,
+                params_problem,
+                signing: false,
+            },
         },
         cfg.dt,
         cfg.speed,
@@ -148,34 +135,18 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
 pub struct FlyParts {
     /// What flies.
     pub plant: Box<dyn Plant>,
-    /// Hold the plant still while disarmed (no rest position).
-    pub hold_when_disarmed: bool,
-    /// Plausibility checks (frozen encoder, lost tracking) for a plant that can lie: the
-    /// HIL plant; `None` for the in-process simulator.
-    pub monitor: Option<Monitor>,
-    /// Parameters to start with.
-    pub store: crate::params::ParamStore,
-    /// Where to save them.
+    /// Where to save the parameters.
     pub persist: Option<PathBuf>,
-    /// What ground stations are told about saving.
-    pub persistence: Persistence,
-    /// The plant's rest elevation (its stop), which arming requires; `None` without stops.
-    pub rest_elevation: Option<f64>,
-    /// Start-up problems to announce.
-    pub notes: Vec<String>,
-    /// Why the parameter file given cannot be used, if it cannot (repeated to the ground
-    /// stations while it holds).
-    pub params_problem: Option<String>,
-    /// Who we are.
-    pub id: Identity,
     /// The link, bound.
     pub link: Link,
+    /// What the vehicle core starts from (its `signing` is taken from the link).
+    pub setup: Setup,
 }
 
 impl std::fmt::Debug for FlyParts {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("FlyParts")
-            .field("id", &self.id)
+            .field("setup", &self.setup)
             .field("persist", &self.persist)
             .finish_non_exhaustive()
     }
@@ -190,43 +161,23 @@ pub async fn fly(
 ) -> anyhow::Result<Summary> {
     let mut plant = parts.plant;
     let first = plant.measure();
-    let pilot = Pilot::new(
-        parts.store.controller(),
-        parts.store.gains().clone(),
-        &first,
-    )?;
-    let mut vehicle = VehicleLink::new(parts.id, parts.store, 0.0);
-    vehicle.set_persistence(parts.persistence);
-    vehicle.set_rest_elevation(parts.rest_elevation);
-    vehicle.set_signing_required(parts.link.signing());
-    for n in &parts.notes {
-        vehicle.announce(MavSeverity::MAV_SEVERITY_WARNING, n);
-    }
+    let setup = Setup {
+        signing: parts.link.signing(),
+        ..parts.setup
+    };
+    let core = VehicleCore::new(setup, &first)?;
     let mut f = Flight {
+        core,
         plant,
-        hold_when_disarmed: parts.hold_when_disarmed,
-        pilot,
-        vehicle,
         link: parts.link,
         persist: parts.persist,
-        save_due: false,
-        armed: false,
-        last: Output::default(),
-        indices: Indices::default(),
-        measured: first,
-        monitor: HealthMonitor::default(),
-        health: Health::default(),
-        params_problem: parts.params_problem,
-        plant_fault: None,
-        plausibility: parts.monitor,
     };
     let mut pacer = Pacer::new(dt, speed);
     tokio::pin!(shutdown);
     let mut ticks: u64 = 0;
     'run: loop {
         let now = ticks as f64 * dt;
-        f.check_health(now, pacer.reanchored());
-        f.control_tick(now, dt).await;
+        f.control_tick(now, dt, pacer.reanchored()).await;
         ticks += 1;
         match pacer.next_deadline() {
             Some(deadline) => loop {
@@ -250,8 +201,8 @@ pub async fn fly(
             }
         }
     }
-    let out = f.save_params();
-    f.send(out).await;
+    let values = f.core.param_values();
+    f.save_params(values).await;
     f.link.flush().await;
     Ok(Summary {
         time: ticks as f64 * dt,
@@ -260,179 +211,61 @@ pub async fn fly(
 }
 
 impl Flight {
-    fn snapshot(&self) -> Snapshot {
-        let m = &self.measured;
-        Snapshot {
-            angles: m.angles,
-            rates: m.rates.unwrap_or(self.pilot.last_observation().rates),
-            reference: self.pilot.reference(),
-            output: self.last,
-            weights: self.pilot.weights(),
-            zeta_e: self.indices.zeta_e,
-            zeta_c: self.indices.zeta_c,
-            health: self.health,
-            plant_fault: self.plant_fault.clone(),
-        }
-    }
-
-    /// Read every counter, keep the SYS_STATUS view and announce what the monitor says.
-    fn check_health(&mut self, now: f64, reanchored: u64) {
-        let counters = Counters {
+    async fn control_tick(&mut self, now: f64, dt: f64, reanchored: u64) {
+        let forgotten = self.link.take_forgotten();
+        let input = Inputs {
+            inbound: &[],
+            measurement: self.plant.measure(),
             link: self.link.stats(),
             logging: self.link.logging(),
             reanchored,
             plant: self.plant.faults(),
-            params_problem: self.params_problem.clone(),
+            forgotten: &forgotten,
         };
-        let (mut health, notices) = self.monitor.update(now, &counters);
-        if self.plant_fault.is_some() {
-            // Nothing is stabilised or driven on a failed plant (SYS_STATUS health bits).
-            health.control_ok = false;
-            health.motors_ok = false;
-        }
-        self.health = health;
-        for n in notices {
-            let severity = if n.error {
-                tracing::error!("{}", n.text);
-                MavSeverity::MAV_SEVERITY_ERROR
-            } else {
-                tracing::warn!("{}", n.text);
-                MavSeverity::MAV_SEVERITY_WARNING
-            };
-            self.vehicle.announce(severity, &n.text);
-        }
-    }
-
-    /// A plant step failed: latch it, stop commanding thrust (the state machine disarms
-    /// and tells every ground station) and say so on stderr. Later failures of a latched
-    /// plant are the same fault and are not announced again.
-    fn plant_failed(&mut self, e: PlantError) {
-        if self.plant_fault.is_some() {
-            return;
-        }
-        let why = e.to_string();
-        tracing::error!("{why}; rotors off");
-        self.vehicle.plant_failed(&why);
-        self.plant_fault = Some(why);
-        self.apply_effects();
-    }
-
-    async fn control_tick(&mut self, now: f64, dt: f64) {
-        let forgotten = self.link.take_forgotten();
-        if !forgotten.is_empty() {
-            self.vehicle.peers_forgotten(&forgotten);
-        }
-        if std::mem::take(&mut self.save_due) {
-            let out = self.save_params();
-            self.send(out).await;
-        }
-        self.measured = self.plant.measure();
-        let snap = self.snapshot();
-        let out = self.vehicle.tick(now, &snap);
-        self.send(out).await;
-        self.apply_effects();
-        let m = self.measured;
-        let stepped = if self.armed {
-            let out = self.pilot.tick(&m, dt);
-            self.indices.add(&out, dt);
-            self.last = out;
-            if let Some(e) = self
-                .plausibility
-                .as_mut()
-                .and_then(|p| p.check(m.t, m.angles, out.errors, true))
-            {
-                self.plant_failed(e);
-            }
-            if self.armed {
-                self.plant.step(out.front, out.back, dt)
-            } else {
-                self.plant.step(0.0, 0.0, dt)
-            }
-        } else {
-            self.pilot.reset(&m);
-            self.last = Output::default();
-            if let Some(p) = self.plausibility.as_mut() {
-                p.check(m.t, m.angles, [0.0; 3], false);
-            }
-            if self.hold_when_disarmed {
-                self.plant.hold()
-            } else {
-                self.plant.step(0.0, 0.0, dt)
-            }
+        let out = self.core.step(&input, now, dt);
+        self.execute(out.decided).await;
+        self.plant.set_armed(out.armed);
+        let stepped = match out.rotors {
+            Rotors::Thrust { front, back } => self.plant.step(front, back, dt),
+            Rotors::Off => self.plant.step(0.0, 0.0, dt),
+            Rotors::Hold => self.plant.hold(),
         };
         if let Err(e) = stepped {
-            self.plant_failed(e);
+            let d = self.core.report(Report::PlantFailed(e));
+            self.plant.set_armed(self.core.armed());
+            self.execute(d).await;
         }
     }
 
     async fn inbound(&mut self, inbound: &Inbound, now: f64) {
-        let snap = self.snapshot();
-        let out = self.vehicle.handle(inbound, now, &snap);
-        self.send(out).await;
-        self.apply_effects();
+        let d = self.core.handle(inbound, now);
+        self.execute(d).await;
     }
 
-    async fn send(&mut self, out: Vec<(Destination, Outbound)>) {
-        for (dest, o) in out {
+    /// Send what the core decided and do what it asked, reporting the outcome back.
+    async fn execute(&mut self, d: Decided) {
+        for (dest, o) in d.outbound {
             self.link.send(dest, &o).await;
         }
-    }
-
-    fn apply_effects(&mut self) {
-        for e in self.vehicle.take_effects() {
-            match e {
-                Effect::Arm => {
-                    self.pilot.reset(&self.measured);
-                    self.indices = Indices::default();
-                    self.armed = true;
-                    self.plant.set_armed(true);
-                }
-                Effect::Disarm => {
-                    self.armed = false;
-                    self.plant.set_armed(false);
-                }
-                Effect::SetTarget { elevation, travel } => self.pilot.set_target(elevation, travel),
-                Effect::SetController(name) => {
-                    if let Err(e) = self.pilot.switch_controller(name) {
-                        self.vehicle.announce(
-                            MavSeverity::MAV_SEVERITY_ERROR,
-                            &format!("controller switch failed: {e}"),
-                        );
-                    }
-                }
-                Effect::SetGains(g) => {
-                    if let Err(e) = self.pilot.set_gains(*g) {
-                        self.vehicle.announce(
-                            MavSeverity::MAV_SEVERITY_ERROR,
-                            &format!("gains refused: {e}"),
-                        );
-                    }
-                }
-                Effect::SetSigning(key) => self.link.set_signing(key),
-                Effect::SaveParams => self.save_due = true,
+        for r in d.requests {
+            match r {
+                Request::SetSigning(key) => self.link.set_signing(key),
+                Request::SaveParams(values) => self.save_params(values).await,
             }
         }
     }
 
-    /// Write the parameter file; returns what the state machine sends once it is written
-    /// (the PARAM_VALUEs it held back for the save).
-    fn save_params(&mut self) -> Vec<(Destination, Outbound)> {
-        let mut result = Ok(());
-        if let Some(path) = &self.persist {
-            // The health monitor tells the ground stations (at once, then reminding), so a
-            // flood of PARAM_SETs on a full disk cannot flood them with STATUSTEXT.
-            match file::save(path, &self.vehicle.params().to_map()) {
-                Ok(()) => self.params_problem = None,
-                Err(e) => {
-                    if self.params_problem.is_none() {
-                        tracing::error!("{e}");
-                    }
-                    self.params_problem = Some(format!("cannot save: {e}"));
-                    result = Err(e.to_string());
-                }
-            }
+    /// Write the parameter file (when there is one to write) and send what the core
+    /// releases once it is written (the PARAM_VALUEs it held back for the save).
+    async fn save_params(&mut self, values: std::collections::BTreeMap<String, f64>) {
+        let result = match &self.persist {
+            Some(path) => file::save(path, &values).map_err(|e| e.to_string()),
+            None => Ok(()),
+        };
+        let d = self.core.report(Report::Saved(result));
+        for (dest, o) in d.outbound {
+            self.link.send(dest, &o).await;
         }
-        self.vehicle.params_saved(result)
     }
 }
 
@@ -457,20 +290,23 @@ mod tests {
         .unwrap();
         let parts = FlyParts {
             plant: Box::new(SimPlant::new("paper", 0).unwrap()),
-            hold_when_disarmed: true,
-            monitor: None,
-            store: crate::params::ParamStore::new(profile_gains(&profile)),
             persist: Some(params.clone()),
-            persistence: Persistence::File,
-            rest_elevation: None,
-            notes: vec!["a note".into()],
-            params_problem: None,
-            id: Identity {
-                system_id: 1,
-                component_id: 1,
-                unix_epoch_us: 0,
-            },
             link,
+            setup: Setup {
+                id: Identity {
+                    system_id: 1,
+                    component_id: 1,
+                    unix_epoch_us: 0,
+                },
+                store: crate::params::ParamStore::new(profile_gains(&profile)),
+                persistence: Persistence::File,
+                rest_elevation: None,
+                hold_when_disarmed: true,
+                monitor: None,
+                notes: vec!["a note".into()],
+                params_problem: None,
+                signing: false,
+            },
         };
         let summary = fly(
             parts,

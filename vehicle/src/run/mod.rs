@@ -6,7 +6,6 @@
 //! log and returns normally (exit code 0).
 
 pub mod fly;
-pub mod indices;
 pub mod pacer;
 pub mod setup;
 

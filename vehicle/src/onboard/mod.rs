@@ -1,0 +1,481 @@
+//! The pure vehicle core: everything the vehicle decides, in one value with one entry point
+//! per control period. No sockets, no clock, no files: [`VehicleCore::step`] takes what the
+//! driver observed (received messages, the plant's measurement, the link's counters) and the
+//! vehicle time, and returns what to do (the rotor command, the messages to send, requests
+//! for the driver, diagnostics). `heli-vehicle run` (run/fly.rs) is a thin driver around it;
+//! the record-and-replay test (onboard/replay_tests.rs) drives it with no driver at all.
+//!
+//! The core owns the protocol state machine ([`VehicleLink`]: modes, missions, parameters),
+//! the [`Pilot`] (estimator, reference generator, controller), the health monitor and the
+//! plausibility checks. State lives once:
+//! - armed = the state machine's mode is not STANDBY ([`VehicleCore::armed`]); there is no
+//!   second flag;
+//! - the set-points live in the state machine ([`VehicleLink::target`]); the pilot's
+//!   reference generator is handed them at every control period ([`Pilot::fly`]) and nobody
+//!   reads them back from it.
+//!
+//! The state machine's decisions (arm, disarm, controller switch, new gains, signing key,
+//! save) are applied before the call that made them returns, and a failure to apply one
+//! (a controller switch the registry refuses) is in that same call's outbound messages.
+//! What only the driver can do comes out as a [`Request`]: write the parameter file (the
+//! driver reports the outcome with [`VehicleCore::report`], which returns the PARAM_VALUEs
+//! held back for it), install a signing key. A plant step that fails is reported the same way.
+//!
+//! Timing: messages take effect at tick boundaries, so a run is the same at any speed.
+//! Messages received during control period k are handled at vehicle time (k+1)·dt, before
+//! tick k+1's measurement: either as they arrive, through [`VehicleCore::handle`] (the
+//! driver sends the answers at once), or all at once as [`Inputs::inbound`] of tick k+1;
+//! both give the same state and the same messages.
+
+use crate::control::Output;
+use crate::control::registry::Gains;
+use crate::eval::metrics::{ErrorBasis, MetricsAccumulator, MetricsConfig, TickSignals};
+use crate::health::{Counters, Health, HealthMonitor, PlantFaults};
+use crate::link::{Destination, Inbound, LinkStats, PeerId};
+use crate::mav::{Effect, Identity, Persistence, Snapshot, VehicleLink};
+use crate::params::ParamStore;
+use crate::pilot::Pilot;
+use crate::plant::monitor::Monitor;
+use crate::plant::{PlantError, PlantMeasurement};
+use heli_protocol::dialect::MavSeverity;
+use heli_protocol::{FlightMode, Outbound, SigningKey};
+use heli_sim::HeliParams;
+use std::collections::BTreeMap;
+
+pub mod scheduled;
+
+#[cfg(test)]
+mod replay_tests;
+
+/// The pilot's part of a control period, as every closed loop flies it: one pilot step
+/// (towards `target`, or along the pilot's own set-point schedule when `None`), then its
+/// signals on `basis` added to `metrics`. [`VehicleCore`] runs it on each armed tick; the
+/// evaluation ([`crate::eval::run`]), the benches and the HIL lockstep test, which have no
+/// ground station, run it directly on their schedule.
+pub fn fly_period(
+    pilot: &mut Pilot,
+    metrics: &mut MetricsAccumulator,
+    m: &PlantMeasurement,
+    target: Option<(f64, f64)>,
+    basis: &ErrorBasis<'_>,
+    dt: f64,
+) -> (Output, TickSignals) {
+    let out = match target {
+        Some(target) => pilot.fly(m, target, dt),
+        None => pilot.tick(m, dt),
+    };
+    let signals = TickSignals::of(m.t, &pilot.reference(), &out, basis);
+    metrics.add(&signals, dt);
+    (out, signals)
+}
+
+/// The metrics of a flight: since arming, with no end known.
+fn flight_metrics() -> MetricsAccumulator {
+    MetricsAccumulator::new(MetricsConfig::default(), f64::INFINITY)
+}
+
+/// What the core is built from.
+#[derive(Debug)]
+pub struct Setup {
+    /// Who we are.
+    pub id: Identity,
+    /// Parameters to start with (controller, gains, settings).
+    pub store: ParamStore,
+    /// What ground stations are told about saving.
+    pub persistence: Persistence,
+    /// The plant's rest elevation (its stop), which arming requires; `None` without stops.
+    pub rest_elevation: Option<f64>,
+    /// Hold the plant still while disarmed (no rest position to settle on).
+    pub hold_when_disarmed: bool,
+    /// Plausibility checks (frozen encoder, lost tracking) for a plant that can lie.
+    pub monitor: Option<Monitor>,
+    /// Start-up problems to announce (in the first step's outbound).
+    pub notes: Vec<String>,
+    /// Why the parameter file given cannot be used, if it cannot (health reminders).
+    pub params_problem: Option<String>,
+    /// Whether the link starts with a signing key.
+    pub signing: bool,
+}
+
+/// What the driver observed since the last step.
+#[derive(Debug, Clone, Default)]
+pub struct Inputs<'a> {
+    /// Messages received since the last step and not yet given to [`VehicleCore::handle`].
+    pub inbound: &'a [Inbound],
+    /// The plant's sensors, read for this tick.
+    pub measurement: PlantMeasurement,
+    /// The link's counters (cumulative).
+    pub link: LinkStats,
+    /// Whether a `.tlog` is being written.
+    pub logging: bool,
+    /// Times the pacer re-anchored (cumulative).
+    pub reanchored: u64,
+    /// The plant's refusals (cumulative).
+    pub plant: PlantFaults,
+    /// Peers the link forgot since the last step.
+    pub forgotten: &'a [PeerId],
+}
+
+/// What the rotors do until the next step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rotors {
+    /// Armed: hold these rotor forces F_f, F_b, N.
+    Thrust {
+        /// Front rotor, N.
+        front: f64,
+        /// Back rotor, N.
+        back: f64,
+    },
+    /// Disarmed: rotors off, the plant left to settle on its rest position.
+    Off,
+    /// Disarmed on a plant without a rest position: hold it still (not stepped).
+    Hold,
+}
+
+/// Something only the driver can do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Request {
+    /// Write these parameter values to the `--params` file, then call
+    /// [`VehicleCore::report`] with [`Report::Saved`].
+    SaveParams(BTreeMap<String, f64>),
+    /// Sign (or, `None`, stop signing) from now on.
+    SetSigning(Option<SigningKey>),
+}
+
+/// The outcome of something the driver did, reported back to the core.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Report {
+    /// The parameter file was written (`Err(why)` when it was not).
+    Saved(Result<(), String>),
+    /// The plant refused or failed a command (dead link, stale data, encoder fault).
+    PlantFailed(PlantError),
+}
+
+/// What one call decided.
+#[derive(Debug, Clone, Default)]
+pub struct Decided {
+    /// Messages to send, in order.
+    pub outbound: Vec<(Destination, Outbound)>,
+    /// What the driver must do.
+    pub requests: Vec<Request>,
+}
+
+/// What the core reports about a tick (for tests and logs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnostics {
+    /// The pilot's output this tick (default while disarmed).
+    pub output: Output,
+    /// This tick's references, errors and controls as the metrics take them (default while
+    /// disarmed).
+    pub signals: TickSignals,
+    /// The flight mode after the tick.
+    pub mode: FlightMode,
+    /// Running ζ_e and ζ_c since arming (eq. 31, on the measured angles).
+    pub zeta: (f64, f64),
+    /// The SYS_STATUS view of the counters.
+    pub health: Health,
+}
+
+/// What one control period decided.
+#[derive(Debug, Clone)]
+pub struct StepOut {
+    /// The rotor command for this period.
+    pub rotors: Rotors,
+    /// Whether the vehicle is armed (a linked plant passes it on to its bridge).
+    pub armed: bool,
+    /// Messages to send and requests to execute.
+    pub decided: Decided,
+    /// How the tick went.
+    pub diagnostics: Diagnostics,
+}
+
+/// The vehicle: protocol state machine, pilot, health and plausibility, one value.
+#[derive(Debug)]
+pub struct VehicleCore {
+    protocol: VehicleLink,
+    pilot: Pilot,
+    hold_when_disarmed: bool,
+    plausibility: Option<Monitor>,
+    monitor: HealthMonitor,
+    health: Health,
+    /// ζ and the other figures since arming, on the measured angles and the nominal model.
+    metrics: MetricsAccumulator,
+    /// The model θ_ref is computed on (the vehicle knows no other).
+    model: HeliParams,
+    last: Output,
+    signals: TickSignals,
+    measured: PlantMeasurement,
+    persistence: Persistence,
+    /// Accepted parameter changes not yet written: one save request per tick, however many
+    /// arrived (a PARAM_SET flood costs one write per tick, not one per message).
+    save_due: bool,
+    /// Why the parameter file cannot be used, if it cannot (for SYS_STATUS's texts).
+    params_problem: Option<String>,
+    /// The plant failed (latched): why, for the snapshot, SYS_STATUS and refusals.
+    plant_fault: Option<String>,
+}
+
+impl VehicleCore {
+    /// A vehicle in STANDBY at vehicle time 0, its pilot at rest at `first`.
+    pub fn new(setup: Setup, first: &PlantMeasurement) -> anyhow::Result<Self> {
+        let pilot = Pilot::new(setup.store.controller(), setup.store.gains().clone(), first)?;
+        let mut protocol = VehicleLink::new(setup.id, setup.store, 0.0);
+        protocol.set_persistence(setup.persistence.clone());
+        protocol.set_rest_elevation(setup.rest_elevation);
+        protocol.set_signing_required(setup.signing);
+        for n in &setup.notes {
+            protocol.announce(MavSeverity::MAV_SEVERITY_WARNING, n);
+        }
+        Ok(Self {
+            protocol,
+            pilot,
+            hold_when_disarmed: setup.hold_when_disarmed,
+            plausibility: setup.monitor,
+            monitor: HealthMonitor::default(),
+            health: Health::default(),
+            metrics: flight_metrics(),
+            model: HeliParams::default(),
+            last: Output::default(),
+            signals: TickSignals::default(),
+            measured: *first,
+            persistence: setup.persistence,
+            save_due: false,
+            params_problem: setup.params_problem,
+            plant_fault: None,
+        })
+    }
+
+    /// Whether the rotors may run (the state machine's mode is not STANDBY).
+    pub fn armed(&self) -> bool {
+        self.protocol.armed()
+    }
+
+    /// The protocol state machine (read-only).
+    pub fn protocol(&self) -> &VehicleLink {
+        &self.protocol
+    }
+
+    /// The pilot (read-only).
+    pub fn pilot(&self) -> &Pilot {
+        &self.pilot
+    }
+
+    /// The parameters in force, as the file stores them.
+    pub fn param_values(&self) -> BTreeMap<String, f64> {
+        self.protocol.params().to_map()
+    }
+
+    /// Why the plant cannot be flown, once it failed.
+    pub fn plant_fault(&self) -> Option<&str> {
+        self.plant_fault.as_deref()
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let m = &self.measured;
+        Snapshot {
+            angles: m.angles,
+            rates: m.rates.unwrap_or(self.pilot.last_observation().rates),
+            reference: self.pilot.reference(),
+            output: self.last,
+            errors: self.signals.errors,
+            weights: self.pilot.weights(),
+            zeta_e: self.metrics.zeta().0,
+            zeta_c: self.metrics.zeta().1,
+            health: self.health,
+            plant_fault: self.plant_fault.clone(),
+        }
+    }
+
+    /// One message received between ticks, handled at vehicle time `now` (the next tick's).
+    pub fn handle(&mut self, inbound: &Inbound, now: f64) -> Decided {
+        let snap = self.snapshot();
+        let mut d = Decided {
+            outbound: self.protocol.handle(inbound, now, &snap),
+            requests: Vec::new(),
+        };
+        self.apply_effects(&mut d);
+        d
+    }
+
+    /// The outcome of a request or of a rotor command, as soon as the driver knows it.
+    /// Returns what to send because of it.
+    pub fn report(&mut self, report: Report) -> Decided {
+        let mut d = Decided::default();
+        match report {
+            Report::Saved(result) => {
+                match &result {
+                    Ok(()) => self.params_problem = None,
+                    Err(e) => {
+                        if self.params_problem.is_none() {
+                            tracing::error!("{e}");
+                        }
+                        self.params_problem = Some(format!("cannot save: {e}"));
+                    }
+                }
+                d.outbound = self.protocol.params_saved(result);
+            }
+            Report::PlantFailed(e) => self.plant_failed(e, &mut d),
+        }
+        self.apply_effects(&mut d);
+        d
+    }
+
+    /// One control period at vehicle time `now` (= k·dt), `dt` long.
+    pub fn step(&mut self, input: &Inputs<'_>, now: f64, dt: f64) -> StepOut {
+        let mut d = Decided::default();
+        for inbound in input.inbound {
+            let more = self.handle(inbound, now);
+            d.outbound.extend(more.outbound);
+            d.requests.extend(more.requests);
+        }
+        if !input.forgotten.is_empty() {
+            self.protocol.peers_forgotten(input.forgotten);
+        }
+        self.check_health(now, input);
+        if std::mem::take(&mut self.save_due) {
+            d.requests.push(Request::SaveParams(self.param_values()));
+        }
+        self.measured = input.measurement;
+        let snap = self.snapshot();
+        d.outbound.extend(self.protocol.tick(now, &snap));
+        self.apply_effects(&mut d);
+        let rotors = self.control(dt, &mut d);
+        StepOut {
+            rotors,
+            armed: self.armed(),
+            diagnostics: Diagnostics {
+                output: self.last,
+                signals: self.signals,
+                mode: self.protocol.mode(),
+                zeta: self.metrics.zeta(),
+                health: self.health,
+            },
+            decided: d,
+        }
+    }
+
+    /// The pilot's part of the tick: armed, one pilot step towards the state machine's
+    /// set-points; disarmed, the pilot waits at rest at the measured attitude.
+    fn control(&mut self, dt: f64, d: &mut Decided) -> Rotors {
+        let m = self.measured;
+        if !self.armed() {
+            self.pilot.reset(&m);
+            self.last = Output::default();
+            self.signals = TickSignals::default();
+            if let Some(p) = self.plausibility.as_mut() {
+                p.check(m.t, m.angles, [0.0; 3], false);
+            }
+            return if self.hold_when_disarmed {
+                Rotors::Hold
+            } else {
+                Rotors::Off
+            };
+        }
+        // The vehicle knows its measurement and the nominal model, not the truth.
+        let basis = ErrorBasis::measured(m.angles, &self.model);
+        let target = Some(self.protocol.target());
+        let (out, signals) = fly_period(&mut self.pilot, &mut self.metrics, &m, target, &basis, dt);
+        self.last = out;
+        self.signals = signals;
+        if let Some(e) = self
+            .plausibility
+            .as_mut()
+            .and_then(|p| p.check(m.t, m.angles, out.errors, true))
+        {
+            self.plant_failed(e, d);
+            self.apply_effects(d);
+        }
+        if self.armed() {
+            Rotors::Thrust {
+                front: out.front,
+                back: out.back,
+            }
+        } else {
+            Rotors::Off
+        }
+    }
+
+    /// Read every counter, keep the SYS_STATUS view and announce what the monitor says.
+    fn check_health(&mut self, now: f64, input: &Inputs<'_>) {
+        let counters = Counters {
+            link: input.link,
+            logging: input.logging,
+            reanchored: input.reanchored,
+            plant: input.plant,
+            params_problem: self.params_problem.clone(),
+        };
+        let (mut health, notices) = self.monitor.update(now, &counters);
+        if self.plant_fault.is_some() {
+            // Nothing is stabilised or driven on a failed plant (SYS_STATUS health bits).
+            health.control_ok = false;
+            health.motors_ok = false;
+        }
+        self.health = health;
+        for n in notices {
+            let severity = if n.error {
+                tracing::error!("{}", n.text);
+                MavSeverity::MAV_SEVERITY_ERROR
+            } else {
+                tracing::warn!("{}", n.text);
+                MavSeverity::MAV_SEVERITY_WARNING
+            };
+            self.protocol.announce(severity, &n.text);
+        }
+    }
+
+    /// The plant failed: latch it, stop commanding thrust (the state machine disarms and
+    /// tells every ground station). Later failures of a latched plant are the same fault
+    /// and are not announced again.
+    fn plant_failed(&mut self, e: PlantError, d: &mut Decided) {
+        if self.plant_fault.is_some() {
+            return;
+        }
+        let why = e.to_string();
+        tracing::error!("{why}; rotors off");
+        self.protocol.plant_failed(&why);
+        self.plant_fault = Some(why);
+        d.outbound.extend(self.protocol.take_out());
+    }
+
+    /// Apply the state machine's decisions now; a failure to apply one is announced in the
+    /// same call's outbound.
+    fn apply_effects(&mut self, d: &mut Decided) {
+        for e in self.protocol.take_effects() {
+            match e {
+                Effect::Arm => {
+                    self.pilot.reset(&self.measured);
+                    self.metrics = flight_metrics();
+                }
+                Effect::Disarm => {}
+                Effect::SetController(name) => {
+                    if let Err(e) = self.pilot.switch_controller(name) {
+                        self.protocol.announce(
+                            MavSeverity::MAV_SEVERITY_ERROR,
+                            &format!("controller switch failed: {e}"),
+                        );
+                    }
+                }
+                Effect::SetGains(g) => self.set_gains(*g),
+                Effect::SetSigning(key) => d.requests.push(Request::SetSigning(key)),
+                Effect::SaveParams => {
+                    if self.persistence == Persistence::File {
+                        self.save_due = true;
+                    } else {
+                        // Nothing to write: the held values go out at once.
+                        d.outbound.extend(self.protocol.params_saved(Ok(())));
+                    }
+                }
+            }
+        }
+        d.outbound.extend(self.protocol.take_out());
+    }
+
+    fn set_gains(&mut self, g: Gains) {
+        if let Err(e) = self.pilot.set_gains(g) {
+            self.protocol.announce(
+                MavSeverity::MAV_SEVERITY_ERROR,
+                &format!("gains refused: {e}"),
+            );
+        }
+    }
+}
