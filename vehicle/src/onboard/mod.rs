@@ -46,6 +46,8 @@ pub mod scheduled;
 
 #[cfg(test)]
 mod replay_tests;
+#[cfg(test)]
+mod tests;
 
 /// The pilot's part of a control period, as every closed loop flies it: one pilot step
 /// (towards `target`, or along the pilot's own set-point schedule when `None`), then its
