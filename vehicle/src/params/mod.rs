@@ -1,5 +1,5 @@
 //! Vehicle parameters: one table ([`table`]) of every value a ground station can read and
-//! set, the live values ([`store`]), the `--params` file ([`file`]) and the generated
+//! set, the live values ([`store`]; each gain's typed field in [`slot`]), the `--params` file ([`file`]) and the generated
 //! reference ([`doc`]); from the same table the component metadata served over MAVLink FTP
 //! ([`meta`]) and the packed `@PARAM/param.pck` ([`pck`]).
 
@@ -7,6 +7,7 @@ pub mod doc;
 pub mod file;
 pub mod meta;
 pub mod pck;
+pub mod slot;
 pub mod store;
 pub mod table;
 

@@ -6,6 +6,7 @@
 //! deserialize, then build every controller to validate. A write that any step refuses
 //! changes nothing.
 
+use super::slot::{self, gain_slot};
 use super::table::{Binding, Kind, PARAMS, ParamDef, Setting};
 use crate::control::registry::{self, CONTROLLERS, Gains};
 use heli_protocol::FlightMode;
@@ -305,17 +306,13 @@ impl ParamStore {
 
     /// Recompute the cached values from gains, controller and settings.
     fn refresh(&mut self) {
-        let tree = toml::Value::try_from(&self.gains).ok();
+        let mut scratch = self.gains.clone();
         self.values = PARAMS
             .iter()
             .map(|p| match &p.binding {
                 Binding::Controller => self.controller as f64,
                 Binding::Setting(s) => self.settings.get(&key(*s)).copied().unwrap_or(f64::NAN),
-                Binding::Gain(path) => tree
-                    .as_ref()
-                    .and_then(|t| lookup(t, path))
-                    .and_then(number)
-                    .unwrap_or(f64::NAN),
+                Binding::Gain(path) => gain_slot(&mut scratch, path).map_or(f64::NAN, |v| *v),
             })
             .collect();
     }
@@ -357,47 +354,13 @@ fn check_value(def: &ParamDef, value: f64) -> Result<(), ParamError> {
     }
 }
 
-/// The value at a dotted path (`a.b.0`: table keys, array indices).
-fn lookup<'a>(tree: &'a toml::Value, path: &str) -> Option<&'a toml::Value> {
-    path.split('.').try_fold(tree, |v, part| match v {
-        toml::Value::Table(t) => t.get(part),
-        toml::Value::Array(a) => part.parse::<usize>().ok().and_then(|i| a.get(i)),
-        _ => None,
-    })
-}
-
-fn lookup_mut<'a>(tree: &'a mut toml::Value, path: &str) -> Option<&'a mut toml::Value> {
-    path.split('.').try_fold(tree, |v, part| match v {
-        toml::Value::Table(t) => t.get_mut(part),
-        toml::Value::Array(a) => part.parse::<usize>().ok().and_then(|i| a.get_mut(i)),
-        _ => None,
-    })
-}
-
-fn number(v: &toml::Value) -> Option<f64> {
-    match v {
-        toml::Value::Float(f) => Some(*f),
-        toml::Value::Integer(i) => Some(*i as f64),
-        _ => None,
-    }
-}
-
 /// `gains` with the number at `path` replaced by `value`, validated by building every
-/// controller.
+/// controller the change can affect.
 fn with_gain(gains: &Gains, path: &str, value: f64) -> Result<Gains, String> {
-    let mut tree = toml::Value::try_from(gains).map_err(|e| e.to_string())?;
-    let slot = lookup_mut(&mut tree, path).ok_or_else(|| format!("no gain at {path}"))?;
-    if number(slot).is_none() {
-        return Err(format!("{path} is not a number"));
-    }
-    *slot = toml::Value::Float(value);
-    let next: Gains = tree
-        .try_into()
-        .map_err(|e: toml::de::Error| e.message().to_string())?;
-    for name in CONTROLLERS {
-        if let Err(e) = registry::build(name, &next) {
-            return Err(e.to_string());
-        }
+    let mut next = gains.clone();
+    *gain_slot(&mut next, path).ok_or_else(|| format!("no gain at {path}"))? = value;
+    for name in slot::affected(path) {
+        registry::build(name, &next).map_err(|e| e.to_string())?;
     }
     Ok(next)
 }
