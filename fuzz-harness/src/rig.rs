@@ -1,5 +1,7 @@
-//! The vehicle's inbound path without sockets: the real [`LinkCore`] and [`VehicleLink`] with
-//! the vehicle clock advanced by the input itself, as `heli-vehicle run` wires them.
+//! The vehicle's inbound path without sockets: the real [`LinkCore`] and the vehicle core
+//! ([`VehicleCore`]: state machine, pilot, health) with the vehicle clock advanced by the
+//! input itself, as `heli-vehicle run` wires them. The plant is held at rest (its
+//! measurement does not follow the rotor commands): the path under test is the inbound one.
 //!
 //! Input formats (records until the bytes run out):
 //! - [`datagram`]: `[ctl][len: u16 LE][len bytes]`: one UDP datagram from peer `ctl & 3`;
@@ -20,8 +22,10 @@ use heli_protocol::mavlink::{MavlinkVersion, Message};
 use heli_protocol::{MavHeader, MavMessage, Outbound};
 use heli_vehicle::link::core::LinkCore;
 use heli_vehicle::link::{Destination, Endpoint, Inbound, InboundMessage, LinkConfig, PeerId};
-use heli_vehicle::mav::{Effect, Identity, Snapshot, VehicleLink};
+use heli_vehicle::mav::{Identity, Persistence, VehicleLink};
+use heli_vehicle::onboard::{Decided, Inputs, Report, Request, Setup, VehicleCore};
 use heli_vehicle::params::ParamStore;
+use heli_vehicle::plant::PlantMeasurement;
 use heli_vehicle::run::setup::profile_gains;
 
 use crate::input::Bytes;
@@ -42,12 +46,11 @@ pub const PARAM_MESSAGES: [u32; 6] = [20, 21, 23, 76, 75, 0];
 /// missions).
 pub const MISSION_MESSAGES: [u32; 13] = [44, 73, 39, 43, 51, 40, 47, 45, 41, 76, 75, 11, 0];
 
-/// The link core and the state machine, wired as the control loop wires them.
+/// The link core and the vehicle core, wired as the control loop wires them.
 #[derive(Debug)]
 pub struct Rig {
     core: LinkCore,
-    vehicle: VehicleLink,
-    snap: Snapshot,
+    vehicle: VehicleCore,
     now: f64,
     start: Instant,
     peers: [Option<PeerId>; 4],
@@ -73,10 +76,21 @@ impl Rig {
             component_id: 1,
             unix_epoch_us: EPOCH_US,
         };
+        let setup = Setup {
+            id,
+            store: ParamStore::new(profile_gains(&profile)),
+            persistence: Persistence::File,
+            rest_elevation: None,
+            hold_when_disarmed: true,
+            monitor: None,
+            notes: Vec::new(),
+            params_problem: None,
+            signing: false,
+        };
         Rig {
             core: LinkCore::new(&cfg),
-            vehicle: VehicleLink::new(id, ParamStore::new(profile_gains(&profile)), 0.0),
-            snap: Snapshot::default(),
+            vehicle: VehicleCore::new(setup, &PlantMeasurement::default())
+                .expect("the paper profile's gains build"),
             now: 0.0,
             start: Instant::now(),
             peers: [None; 4],
@@ -108,11 +122,22 @@ impl Rig {
         }
     }
 
-    /// One control period.
+    /// One control period, the plant at rest.
     pub fn tick(&mut self) {
         self.now += DT;
-        let out = self.vehicle.tick(self.now, &self.snap);
-        self.send(out);
+        let forgotten = self.core.take_forgotten();
+        let input = Inputs {
+            measurement: PlantMeasurement {
+                t: self.now,
+                angles: [0.0; 3],
+                rates: Some([0.0; 3]),
+            },
+            link: self.core.stats(),
+            forgotten: &forgotten,
+            ..Default::default()
+        };
+        let out = self.vehicle.step(&input, self.now, DT);
+        self.send(out.decided);
     }
 
     /// One datagram from peer `peer` (0–3).
@@ -128,7 +153,7 @@ impl Rig {
 
     /// A message delivered as the link would deliver it.
     pub fn deliver(&mut self, inbound: &Inbound) {
-        let out = self.vehicle.handle(inbound, self.now, &self.snap);
+        let out = self.vehicle.handle(inbound, self.now);
         self.send(out);
     }
 
@@ -148,21 +173,24 @@ impl Rig {
         self.peers[i]
     }
 
-    fn send(&mut self, out: Vec<(Destination, Outbound)>) {
-        for (dest, o) in out {
-            self.core.plan_send(dest, &o, self.unix_us());
-        }
-        for e in self.vehicle.take_effects() {
-            match e {
-                Effect::SetSigning(key) => self.core.set_signing(key),
-                Effect::Arm
-                | Effect::Disarm
-                | Effect::SetController(_)
-                | Effect::SetGains(_)
-                | Effect::SaveParams => {}
+    fn send(&mut self, d: Decided) {
+        self.plan(d.outbound);
+        for r in d.requests {
+            match r {
+                Request::SetSigning(key) => self.core.set_signing(key),
+                Request::SaveParams(_) => {
+                    let released = self.vehicle.report(Report::Saved(Ok(())));
+                    self.plan(released.outbound);
+                }
             }
         }
         self.check();
+    }
+
+    fn plan(&mut self, out: Vec<(Destination, Outbound)>) {
+        for (dest, o) in out {
+            self.core.plan_send(dest, &o, self.unix_us());
+        }
     }
 
     /// The invariants (module docs).
@@ -172,8 +200,8 @@ impl Rig {
             0,
             "the vehicle produced a message it cannot encode"
         );
-        params_in_range(self.vehicle.params());
-        let (e, t) = self.vehicle.target();
+        params_in_range(self.vehicle().params());
+        let (e, t) = self.vehicle().target();
         assert!(
             e.is_finite() && t.is_finite(),
             "target ({e}, {t}) not finite"
@@ -182,7 +210,7 @@ impl Rig {
 
     /// The state machine, for assertions of tests.
     pub fn vehicle(&self) -> &VehicleLink {
-        &self.vehicle
+        self.vehicle.protocol()
     }
 }
 
