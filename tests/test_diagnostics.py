@@ -12,9 +12,10 @@ from vehicle_util import connect, mav, wait_msg, wait_text
 CORRUPT = "garbage [[[\n"
 
 
-def stderr_after(vehicle, seconds=1.0):
-    """The vehicle's stderr once it has run `seconds` and been stopped (bounded)."""
-    time.sleep(seconds)
+def stderr_after_start(vehicle):
+    """The vehicle's stderr once it has been heard (its start-up output precedes its first
+    HEARTBEAT) and stopped."""
+    connect(vehicle).close()
     vehicle.stop()
     return Path(vehicle.stderr_path).read_text(errors="replace")
 
@@ -27,8 +28,7 @@ def corrupt_params(tmp_path, name):
 
 def test_corrupt_params_file_is_a_warning_on_stderr_by_default(vehicle, tmp_path):
     v = vehicle(params=corrupt_params(tmp_path, "a.toml"))
-    connect(v).close()
-    err = stderr_after(v)
+    err = stderr_after_start(v)
     warn = [line for line in err.splitlines() if " WARN " in line and "corrupt" in line]
     assert warn, err
     # Logs captured to a file carry no colour escapes.
@@ -39,27 +39,36 @@ def test_corrupt_params_file_is_a_warning_on_stderr_by_default(vehicle, tmp_path
 
 def test_log_level_error_silences_warnings(vehicle, tmp_path):
     v = vehicle(params=corrupt_params(tmp_path, "b.toml"), extra=["--log-level", "error"])
-    err = stderr_after(v)
+    err = stderr_after_start(v)
     assert "corrupt" not in err, err
     assert "heli-vehicle: system 1 on udpin:" in err, err
 
 
-def run_briefly(vehicle_bin, params, rust_log, seconds=1.5):
-    """Run the vehicle for `seconds` (SIGTERM by timeout(1)) with RUST_LOG=`rust_log`; its
-    stderr."""
-    args = ["timeout", "-s", "TERM", str(seconds), str(vehicle_bin), "run",
-            "--link", "udpin:127.0.0.1:0", "--params", str(params)]
-    r = subprocess.run(args, env={"PATH": os.environ.get("PATH", "/usr/bin:/bin"),
-                                  "RUST_LOG": rust_log},
-                       capture_output=True, text=True, timeout=30)
-    return r.stderr
+def run_briefly(vehicle_bin, params, rust_log, tmp_path):
+    """Start the vehicle with RUST_LOG=`rust_log`, stop it (SIGTERM) once its start-up line
+    is on stderr (everything logged while starting precedes it), and return its stderr."""
+    err_path = tmp_path / f"stderr-{rust_log.replace('=', '_')}.txt"
+    args = [str(vehicle_bin), "run", "--link", "udpin:127.0.0.1:0", "--params", str(params)]
+    with open(err_path, "w") as err:
+        p = subprocess.Popen(args, env={"PATH": os.environ.get("PATH", "/usr/bin:/bin"),
+                                        "RUST_LOG": rust_log},
+                             stdout=subprocess.DEVNULL, stderr=err)
+        try:
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline and "system 1 on" not in err_path.read_text():
+                assert p.poll() is None, err_path.read_text()
+                time.sleep(0.05)
+        finally:
+            p.terminate()
+            p.wait(timeout=30)
+    return err_path.read_text(errors="replace")
 
 
 def test_rust_log_is_honoured_and_a_bad_one_is_reported(vehicle_bin, run_supported, tmp_path):
     params = corrupt_params(tmp_path, "c.toml")
-    quiet = run_briefly(vehicle_bin, params, "error")
+    quiet = run_briefly(vehicle_bin, params, "error", tmp_path)
     assert "corrupt" not in quiet and "system 1 on" in quiet, quiet
-    bad = run_briefly(vehicle_bin, params, "heli=notalevel")
+    bad = run_briefly(vehicle_bin, params, "heli=notalevel", tmp_path)
     assert "RUST_LOG" in bad and "ignored" in bad, bad
     assert "corrupt" in bad, bad  # fell back to the default level, not to silence
 

@@ -88,9 +88,12 @@ def test_demo_live_view_in_tmux(tmux_required, gcs_bin, vehicle_bin, tmp_path): 
         first = tmux.wait_for(r"Vehicle 1.*\n(.*\n)*.*vehicle t \d+\.\d s")
         assert "STANDBY" in first and "link ok" in first
         t0 = vehicle_time(first)
-        time.sleep(1.5)
+        deadline = time.monotonic() + 20
         later = tmux.screen()
-        assert vehicle_time(later) > t0, "telemetry is live"
+        while time.monotonic() < deadline and not (vehicle_time(later) or -1.0) > t0:
+            time.sleep(0.1)
+            later = tmux.screen()
+        assert (vehicle_time(later) or -1.0) > t0, "telemetry is live"
         tmux.keys("?")
         tmux.wait_for(r"nudge the elevation setpoint")
         tmux.keys("Escape")

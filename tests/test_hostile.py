@@ -77,11 +77,14 @@ def test_forty_heartbeating_sockets_keep_the_first_gcs_at_rate(vehicle):
     frame = bytes(p.heartbeat_encode(6, 8, 0, 0, 4).pack(p))
     socks = [raw_socket() for _ in range(40)]
     stop = threading.Event()
+    spoke_twice = threading.Event()
 
     def crowd():
-        for _ in range(60):  # bounded: at most 60 s
+        for rounds in range(1, 61):  # bounded: at most 60 s
             for s in socks:
                 s.sendto(frame, ("127.0.0.1", v.port))
+            if rounds == 2:
+                spoke_twice.set()
             if stop.wait(1.0):
                 return
 
@@ -89,7 +92,7 @@ def test_forty_heartbeating_sockets_keep_the_first_gcs_at_rate(vehicle):
     with heartbeats(first, 0.5):
         t.start()
         try:
-            time.sleep(2.5)  # every socket has spoken at least twice
+            assert spoke_twice.wait(30), "the crowd thread did not run"
             drain_until = time.monotonic() + 1.0
             while time.monotonic() < drain_until and first.recv_match(blocking=True, timeout=0.1):
                 pass
