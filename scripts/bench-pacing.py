@@ -8,7 +8,7 @@ not), sets SR_ATTITUDE 100 Hz and records, for --seconds of wall time, each ATTI
 Prints inter-arrival period error |Δarrival − 10 ms| p50/p99/max and drift (arrival elapsed −
 vehicle time elapsed) at the end, idle and, with --load, with a busy-loop process on the side.
 
-Run: tests/.venv/bin/python scripts/bench-pacing.py [--seconds 60] [--load]
+Run: tests/.venv/bin/python scripts/bench-pacing.py [--seconds 60] [--load] [--exe BIN]...
 """
 
 import argparse
@@ -35,8 +35,17 @@ def main():
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--port", type=int, default=14791)
     ap.add_argument("--load", action="store_true", help="run a busy loop in another process")
+    ap.add_argument("--exe", action="append",
+                    help="vehicle binary to measure (repeat: each in turn, for a side-by-side"
+                         " comparison; default $HELI_VEHICLE_BIN or target/release)")
     args = ap.parse_args()
-    exe = os.environ.get("HELI_VEHICLE_BIN", str(sm.ROOT / "target/release/heli-vehicle"))
+    exes = args.exe or [os.environ.get("HELI_VEHICLE_BIN",
+                                       str(sm.ROOT / "target/release/heli-vehicle"))]
+    for exe in exes:
+        measure(exe, args)
+
+
+def measure(exe, args):
     proc = subprocess.Popen([exe, "run", "--link", f"udpin:127.0.0.1:{args.port}", "--speed",
                              "1", "--log-level", "warn"], stdout=subprocess.DEVNULL)
     busy = None
@@ -70,7 +79,8 @@ def main():
         err = [abs((b[1] - a[1]) / 1e6 - 10.0) for a, b in zip(rows, rows[1:])]
         vstep = [b[0] - a[0] for a, b in zip(rows, rows[1:])]
         drift = (rows[-1][1] - rows[0][1]) / 1e6 - (rows[-1][0] - rows[0][0])
-        print(f"{'loaded' if args.load else 'idle'}: {len(rows)} ATTITUDE in {args.seconds:.0f} s;"
+        print(f"{exe}: {'loaded' if args.load else 'idle'}: {len(rows)} ATTITUDE in"
+              f" {args.seconds:.0f} s;"
               f" period error p50 {pct(err, 50):.3f} ms p99 {pct(err, 99):.3f} ms"
               f" max {max(err):.3f} ms; time_boot_ms steps != 10: {sum(v != 10 for v in vstep)};"
               f" drift {drift:+.1f} ms; load average {os.getloadavg()}")

@@ -172,22 +172,25 @@ pub async fn fly(
         link: parts.link,
         persist: parts.persist,
     };
-    let mut pacer = Pacer::new(dt, speed);
+    let mut pacer = Pacer::new(dt, speed)?;
     tokio::pin!(shutdown);
     let mut ticks: u64 = 0;
     'run: loop {
         let now = ticks as f64 * dt;
         f.control_tick(now, dt, pacer.reanchored()).await;
         ticks += 1;
-        match pacer.next_deadline() {
-            Some(deadline) => loop {
-                tokio::select! {
-                    biased;
-                    _ = &mut shutdown => break 'run,
-                    _ = tokio::time::sleep_until(deadline) => break,
-                    inbound = f.link.recv() => f.inbound(&inbound, now + dt).await,
+        match pacer.next_tick() {
+            Some(tick) => {
+                tokio::pin!(tick);
+                loop {
+                    tokio::select! {
+                        biased;
+                        _ = &mut shutdown => break 'run,
+                        _ = &mut tick => break,
+                        inbound = f.link.recv() => f.inbound(&inbound, now + dt).await,
+                    }
                 }
-            },
+            }
             None => {
                 // Lockstep: serve whatever has arrived, then let the network run once.
                 while let Some(inbound) = f.link.try_recv() {
