@@ -5,7 +5,9 @@
         --rate 5000 --seconds 2 [--params /tmp/p.toml]
 
 Starts the vehicle on a free loopback port, sends PARAM_SET(REF_WN) at --rate for --seconds
-(values cycling so every set is a change), then counts the PARAM_VALUE replies for 3 s more.
+(values cycling so every set is a change), then counts the PARAM_VALUE replies for 3 s more,
+and reports the vehicle's own account of the loss: SYS_STATUS errors_comm (corrupt frames plus
+datagrams the kernel dropped because the vehicle's receive buffer was full) before and after.
 Every loop is bounded."""
 
 import argparse
@@ -16,6 +18,18 @@ import time
 
 os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
+
+
+def errors_comm(c):
+    """SYS_STATUS errors_comm, waiting at most 3 s for one (None if none came)."""
+    end = time.monotonic() + 3
+    for _ in range(1000):
+        if time.monotonic() >= end:
+            return None
+        m = c.recv_match(type="SYS_STATUS", blocking=True, timeout=0.2)
+        if m is not None:
+            return m.errors_comm
+    return None
 
 
 def main():
@@ -41,6 +55,7 @@ def main():
             c.mav.heartbeat_send(6, 8, 0, 0, 0)
             if c.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2):
                 break
+        before = errors_comm(c)
         n = int(a.rate * a.seconds)
         t0 = time.monotonic()
         for i in range(n):
@@ -48,14 +63,21 @@ def main():
                 pass
             c.mav.param_set_send(1, 1, b"REF_WN", 2.0 + (i % 100) * 0.01, 9)
         dt = time.monotonic() - t0
-        got, end = 0, time.monotonic() + 3
+        got, end, after = 0, time.monotonic() + 3, None
         for _ in range(10_000_000):
             if time.monotonic() >= end:
                 break
-            if c.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.2):
+            m = c.recv_match(type=["PARAM_VALUE", "SYS_STATUS"], blocking=True, timeout=0.2)
+            if m is None:
+                continue
+            if m.get_type() == "PARAM_VALUE":
                 got += 1
+            else:
+                after = m.errors_comm
+        dropped = "unknown" if after is None or before is None else after - before
         print(f"sent {n} PARAM_SET in {dt:.2f} s ({n / dt:.0f}/s); "
-              f"PARAM_VALUE received {got} ({100 * got / n:.1f} %)")
+              f"PARAM_VALUE received {got} ({100 * got / n:.1f} %); "
+              f"vehicle reports {dropped} dropped (SYS_STATUS errors_comm)")
     finally:
         p.terminate()
         p.wait(timeout=10)

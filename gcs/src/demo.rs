@@ -145,7 +145,8 @@ pub fn run(opts: &LinkOpts, args: &DemoArgs) -> anyhow::Result<()> {
         },
         |link| {
             let port = link
-                .local_addr()
+                .local_addrs()
+                .first()
                 .map(|a| a.port())
                 .context("the link has no local port")?;
             *vehicle.borrow_mut() = Some(start_vehicle(args, port)?);

@@ -1,9 +1,10 @@
-//! `heli-protocol`: the MAVLink vocabulary of the 3-DOF helicopter, with no sockets.
+//! `heli-protocol`: the MAVLink vocabulary and wire contract of the 3-DOF helicopter, and the
+//! one UDP link driver of the vehicle and the ground station.
 //!
-//! Everything here is pure: bytes and values in, bytes and values out, time passed as an
-//! argument. The vehicle's UDP link (in `heli-vehicle`) and the ground station use it for
-//! framing, parsing, serializing, signing and logging; the vehicle's state machine uses the
-//! mode, angle and parameter-id helpers.
+//! The default build is pure: bytes and values in, bytes and values out, time passed as an
+//! argument. Sockets live only behind features: `link` (the UDP link driver both ends use)
+//! and `io` (the HIL transports). The vehicle's state machine and the ground station's model
+//! use the mode, angle and parameter-id helpers.
 //!
 //! - [`ids`]: default system/component ids of the vehicle and of ground stations.
 //! - [`mode`]: the flight modes (`custom_mode` numbers and names) and HEARTBEAT `base_mode`.
@@ -23,6 +24,9 @@
 //! - [`ftp`]: the MAVLink FTP payload codec (opcodes, NAK codes, header) and its CRC-32.
 //! - [`metadata`]: the component-metadata JSON schema (general and parameter files) that
 //!   the vehicle serves and ground stations read.
+//! - [`link`]: the UDP link of both ends: its pure core (signing admission, peer table with
+//!   one sequence counter per destination, addressing, `.tlog` records) in the default
+//!   build, and the tokio driver (sockets, wall clock, log file) behind feature `link`.
 
 pub mod angles;
 pub mod command;
@@ -35,6 +39,7 @@ pub mod hil;
 #[cfg(feature = "io")]
 pub mod hil_io;
 pub mod ids;
+pub mod link;
 pub mod metadata;
 pub mod mission_item;
 pub mod mission_raw;

@@ -24,7 +24,9 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use mavlink::MAVLinkV2MessageRaw;
+use mavlink::MessageData;
 
+use crate::dialect::{HEARTBEAT_DATA, RADIO_STATUS_DATA};
 use crate::frame::{Frame, SIGNATURE_LEN};
 
 /// Signing timestamps count 10 µs units from 2015-01-01 00:00:00 UTC.
@@ -40,7 +42,10 @@ pub const FUTURE_WINDOW: u64 = 60 * 100_000;
 pub const MAX_STREAMS: usize = 256;
 /// HEARTBEAT and RADIO_STATUS are accepted unsigned: they cannot command anything, and radios
 /// inject RADIO_STATUS without knowing the key.
-pub const UNSIGNED_ALLOWED: [u32; 2] = [0, 109];
+pub const UNSIGNED_ALLOWED: [u32; 2] = [HEARTBEAT_DATA::ID, RADIO_STATUS_DATA::ID];
+/// What a ground station accepts unsigned under signing: RADIO_STATUS only (an unsigned
+/// HEARTBEAT would show a vehicle, its mode and its arming state that are not real).
+pub const GCS_UNSIGNED_ALLOWED: [u32; 1] = [RADIO_STATUS_DATA::ID];
 
 /// The signing timestamp (10 µs units since 2015-01-01) of a Unix time in microseconds.
 pub fn signing_timestamp(unix_time_us: u64) -> u64 {
@@ -290,6 +295,18 @@ pub fn admit(
     frame: &Frame,
     now: u64,
 ) -> Admission {
+    admit_allowing(key, verifier, frame, now, &UNSIGNED_ALLOWED)
+}
+
+/// [`admit`] with another allow-list of unsigned message ids (a ground station takes only
+/// RADIO_STATUS: [`GCS_UNSIGNED_ALLOWED`]).
+pub fn admit_allowing(
+    key: Option<&SigningKey>,
+    verifier: &mut Verifier,
+    frame: &Frame,
+    now: u64,
+    unsigned_allowed: &[u32],
+) -> Admission {
     let Some(key) = key else {
         return Admission::Accept {
             authenticated: false,
@@ -304,7 +321,7 @@ pub fn admit(
         Ok(()) => Admission::Accept {
             authenticated: true,
         },
-        Err(_) if UNSIGNED_ALLOWED.contains(&frame.msg_id) => Admission::Accept {
+        Err(_) if unsigned_allowed.contains(&frame.msg_id) => Admission::Accept {
             authenticated: false,
         },
         Err(SignatureError::Unsigned) => Admission::Drop(DropReason::Unsigned),

@@ -52,7 +52,8 @@ pub struct Counters {
 pub struct Health {
     /// Frames received but unusable over the window, in 0.01 % (SYS_STATUS drop_rate_comm).
     pub drop_rate_comm: u16,
-    /// Corrupt or undecodable frames since start (errors_comm), saturating.
+    /// Corrupt or undecodable frames, and datagrams the kernel dropped (receive buffer full),
+    /// since start (errors_comm), saturating.
     pub errors_comm: u16,
     /// errors_count1..4: signing refusals, loop overruns (pacer re-anchors), plant refusals
     /// (rejected steps + non-finite commands), send failures; since start, saturating.
@@ -125,7 +126,8 @@ impl HealthMonitor {
     /// The health at vehicle time `now` for cumulative counters `c`, and what to announce.
     pub fn update(&mut self, now: f64, c: &Counters) -> (Health, Vec<Notice>) {
         let l = &c.link;
-        let corrupt = l.dropped_garbage + l.dropped_undecodable;
+        // Datagrams the kernel dropped (receive buffer full: a flood) are lost frames too.
+        let corrupt = l.dropped_garbage + l.dropped_undecodable + l.dropped_kernel;
         let signing = l.dropped_unsigned + l.dropped_bad_signature;
         let unusable = corrupt + signing;
         let plant = c.plant.rejected_steps + c.plant.nonfinite_commands;
@@ -277,6 +279,25 @@ mod tests {
         );
         assert_eq!(h.errors_comm, 250);
         assert_eq!(h.errors_count[0], 250);
+    }
+
+    #[test]
+    fn datagrams_the_kernel_dropped_count_as_lost() {
+        let mut m = HealthMonitor::default();
+        // A flood: 100 frames/s get through, the kernel drops 300/s.
+        let (h, _) = run(&mut m, 0.0, 10.0, |t| {
+            let mut c = counters();
+            let k = (t * 100.0).round() as u64;
+            c.link.received = k;
+            c.link.dropped_kernel = 3 * k;
+            c
+        });
+        assert!(
+            (i32::from(h.drop_rate_comm) - 7500).abs() <= 20,
+            "{}",
+            h.drop_rate_comm
+        );
+        assert_eq!(h.errors_comm, 3000);
     }
 
     #[test]

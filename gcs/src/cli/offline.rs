@@ -1,6 +1,5 @@
 //! Subcommands on recorded logs: `record` (live, to a .tlog), `plot` and `export`.
 
-use std::io::Write;
 use std::path::Path;
 use std::time::Duration;
 
@@ -18,40 +17,22 @@ pub async fn record(opts: &LinkOpts, out: &Path, seconds: f64) -> anyhow::Result
     if !(seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0) {
         bail!("--duration {seconds}: expected seconds, more than 0 up to 86400");
     }
-    let file =
-        std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let writer = std::rc::Rc::new(std::cell::RefCell::new(std::io::BufWriter::new(file)));
-    let count = std::rc::Rc::new(std::cell::Cell::new(0u64));
-    let mut s = Session::open(opts).await?;
-    {
-        let writer = writer.clone();
-        let count = count.clone();
-        s.set_hook(Box::new(move |r| {
-            if heli_protocol::tlog::never_log(r.msg_id) {
-                return Ok(());
-            }
-            writer
-                .borrow_mut()
-                .write_all(&heli_protocol::tlog_record(r.unix_us, r.raw))?;
-            count.set(count.get() + 1);
-            Ok(())
-        }));
-    }
+    let mut s = Session::open_logged(opts, Some(out.to_owned())).await?;
     let sysid = s.vehicle(opts.sysid, opts.wait()?).await?;
     s.pump_until(Duration::from_secs_f64(seconds), |_, _| false)
         .await?;
-    writer
-        .borrow_mut()
-        .flush()
+    let frames = s
+        .flush_log()
+        .await
         .with_context(|| format!("cannot write {}", out.display()))?;
     emit(
         opts,
         &format!(
             "recorded {} frames sent and received ({seconds} s, vehicle {sysid} and any other heard) to {}",
-            count.get(),
+            frames,
             out.display()
         ),
-        json!({ "frames": count.get(), "file": out, "sysid": sysid }),
+        json!({ "frames": frames, "file": out, "sysid": sysid }),
     );
     Ok(())
 }

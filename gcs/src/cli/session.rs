@@ -7,7 +7,7 @@ use anyhow::{Context, anyhow, bail};
 use heli_protocol::SigningKey;
 use heli_protocol::endpoint::Endpoint;
 
-use crate::link::{Link, Refusal, Wire};
+use crate::link::{self, Link};
 use crate::model::tx::{Success, TxId};
 use crate::model::{Event, Gcs, GcsConfig};
 
@@ -79,17 +79,12 @@ impl LinkOpts {
     }
 }
 
-/// Called with every frame sent and every frame received and accepted, in the order they
-/// crossed the link (the recorder uses it).
-pub type FrameHook = Box<dyn FnMut(&Wire<'_>) -> anyhow::Result<()>>;
-
 /// The core on a link.
 pub struct Session {
     /// The pure core.
     pub gcs: Gcs,
     link: Link,
     start: Instant,
-    hook: Option<FrameHook>,
     events: Vec<Event>,
 }
 
@@ -105,26 +100,43 @@ const TICK: Duration = Duration::from_millis(20);
 impl Session {
     /// Open the link of `opts`.
     pub async fn open(opts: &LinkOpts) -> anyhow::Result<Session> {
+        Session::open_logged(opts, None).await
+    }
+
+    /// Open the link of `opts`, writing every frame sent and every frame received and
+    /// admitted to the `.tlog` file `tlog` if given (signatures stripped, key material never).
+    pub async fn open_logged(
+        opts: &LinkOpts,
+        tlog: Option<std::path::PathBuf>,
+    ) -> anyhow::Result<Session> {
         let cfg = opts.config();
-        let link = Link::open(
-            &opts.endpoints(),
+        let link = link::open(
+            opts.endpoints(),
             cfg.system_id,
             cfg.component_id,
             opts.key()?,
+            tlog,
         )
         .await?;
         Ok(Session {
             gcs: Gcs::new(cfg, 0.0),
             link,
             start: Instant::now(),
-            hook: None,
             events: Vec::new(),
         })
     }
 
-    /// Call `hook` with every frame sent or received from now on.
-    pub fn set_hook(&mut self, hook: FrameHook) {
-        self.hook = Some(hook);
+    /// Write the `.tlog` to disk; the records written, or an error if writing failed.
+    pub async fn flush_log(&mut self) -> anyhow::Result<u64> {
+        self.link.flush().await;
+        let stats = self.link.stats();
+        if stats.tlog_errors > 0 {
+            bail!(
+                "the log could not be written ({} failures)",
+                stats.tlog_errors
+            );
+        }
+        Ok(stats.tlog_records)
     }
 
     /// Seconds since the session started (the core's clock).
@@ -143,18 +155,7 @@ impl Session {
             let now = self.now();
             self.gcs.tick(now);
             let out = self.gcs.take_outgoing();
-            if !out.is_empty() {
-                let sent = self.link.send(&out).await?;
-                if let Some(hook) = &mut self.hook {
-                    for s in &sent {
-                        hook(&Wire {
-                            msg_id: s.msg_id,
-                            raw: &s.raw,
-                            unix_us: s.unix_us,
-                        })?;
-                    }
-                }
-            }
+            link::send_all(&mut self.link, out).await;
             self.events.extend(self.gcs.take_events());
             if done(&self.gcs, &self.events) {
                 return Ok(true);
@@ -164,23 +165,13 @@ impl Session {
                 return Ok(false);
             }
             // Wait for the next datagram, but no longer than one tick.
-            let received = self.link.recv(left.min(TICK)).await;
+            let received = self.link.recv_within(left.min(TICK)).await;
             for r in self.link.take_refused() {
-                self.gcs.refused(&r.header, r.refusal == Refusal::Unsigned);
+                link::refused(&mut self.gcs, &r);
             }
-            for r in received {
-                if let Some(hook) = &mut self.hook {
-                    hook(&Wire {
-                        msg_id: r.msg_id,
-                        raw: &r.raw,
-                        unix_us: r.unix_us,
-                    })?;
-                }
-                let now = self.now();
-                match &r.message {
-                    Ok(m) => self.gcs.receive(&r.header, m, now),
-                    Err(_) => self.gcs.receive_undecoded(&r.header, r.msg_id, now),
-                }
+            let now = self.now();
+            for r in &received {
+                link::deliver(&mut self.gcs, r, now);
             }
         }
     }
@@ -188,7 +179,8 @@ impl Session {
     /// ", N frames refused by signing" when there were any (the usual reason a vehicle that
     /// runs is not heard: it does not sign, or signs with another key).
     fn refused_note(&self) -> String {
-        match self.link.refused_total() {
+        let stats = self.link.stats();
+        match stats.dropped_unsigned + stats.dropped_bad_signature {
             0 => String::new(),
             n => format!(" ({n} frames refused: unsigned or signed with another key)"),
         }

@@ -25,7 +25,7 @@ use tokio::sync::mpsc;
 pub use app::{App, Control};
 
 use crate::cli::session::LinkOpts;
-use crate::link::{Link, Received, Refusal, Refused};
+use crate::link::{self, Inbound, Link, Refused};
 use crate::model::Gcs;
 
 /// Something the loop reacts to.
@@ -34,7 +34,7 @@ pub enum Input {
     /// A key press.
     Key(KeyEvent),
     /// A frame from the link.
-    Frame(Box<Received>),
+    Frame(Box<Inbound>),
     /// A frame signing refused (counted in link quality only).
     Refused(Refused),
 }
@@ -56,11 +56,8 @@ pub fn step<B: Backend>(
                     control = Control::Quit;
                 }
             }
-            Input::Frame(r) => match &r.message {
-                Ok(m) => gcs.receive(&r.header, m, now),
-                Err(_) => gcs.receive_undecoded(&r.header, r.msg_id, now),
-            },
-            Input::Refused(r) => gcs.refused(&r.header, r.refusal == Refusal::Unsigned),
+            Input::Frame(r) => link::deliver(gcs, &r, now),
+            Input::Refused(r) => link::refused(gcs, &r),
         }
     }
     gcs.tick(now);
@@ -124,11 +121,12 @@ pub fn interactive(
         .build()?;
     rt.block_on(async {
         let cfg = opts.config();
-        let mut link = Link::open(
-            &opts.endpoints(),
+        let mut link = link::open(
+            opts.endpoints(),
             cfg.system_id,
             cfg.component_id,
             opts.key()?,
+            None,
         )
         .await?;
         on_open(&link)?;
@@ -159,7 +157,7 @@ pub fn interactive(
                 return Ok(());
             }
             let mut inputs: Vec<Input> = link
-                .recv(POLL)
+                .recv_within(POLL)
                 .await
                 .into_iter()
                 .map(|r| Input::Frame(Box::new(r)))
@@ -174,10 +172,7 @@ pub fn interactive(
             }
             let now = start.elapsed().as_secs_f64();
             let control = step(&mut terminal, &mut app, &mut gcs, inputs, now, redraw)?;
-            let out = gcs.take_outgoing();
-            if !out.is_empty() {
-                link.send(&out).await?;
-            }
+            link::send_all(&mut link, gcs.take_outgoing()).await;
             if control == Control::Quit {
                 return Ok(());
             }

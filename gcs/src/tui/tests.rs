@@ -13,16 +13,15 @@ use super::*;
 use crate::model::GcsConfig;
 
 fn frame(sysid: u8, seq: u8, m: MavMessage) -> Input {
-    Input::Frame(Box::new(Received {
+    Input::Frame(Box::new(crate::link::Inbound {
+        peer: 0,
         header: MavHeader {
             system_id: u32::from(sysid),
             component_id: 1,
             sequence: seq,
         },
-        msg_id: heli_protocol::mavlink::Message::message_id(&m),
-        message: Ok(m),
-        raw: Vec::new(),
-        unix_us: 0,
+        message: crate::link::InboundMessage::Known(m),
+        signed: false,
     }))
 }
 

@@ -21,14 +21,14 @@ use super::{Effect, Snapshot, VehicleLink};
 use crate::link::{Destination, Inbound, InboundMessage};
 use heli_protocol::dialect::{
     MISSION_ACK_DATA, MavMissionResult, MavMissionType, MavModeFlag, MavResult, MavSeverity,
-    MavType, TIMESYNC_DATA,
+    MavType, SET_MODE_DATA, TIMESYNC_DATA,
 };
 use heli_protocol::enum_repair::MISSION_ACK_MISSION_TYPE_OFFSET;
-use heli_protocol::mavlink::Message;
+use heli_protocol::mavlink::{Message, MessageData};
 use heli_protocol::{FlightMode, MavMessage, Outbound, SigningKey};
 
 /// SET_MODE has no COMMAND id; its ACK carries the message id, as ArduPilot does.
-const SET_MODE_ACK_ID: u32 = 11;
+const SET_MODE_ACK_ID: u32 = SET_MODE_DATA::ID;
 
 impl VehicleLink {
     /// One received message at vehicle time `now`. Returns what to send.
@@ -73,6 +73,8 @@ impl VehicleLink {
                     self.invalid_enum(from, message, *value);
                 }
             }
+            // Only the ground-station role delivers these.
+            InboundMessage::Undecoded { .. } => {}
             InboundMessage::Known(msg) => {
                 if self.addressed(msg.target_system_id(), msg.target_component_id()) {
                     self.message(from, msg, authenticated, snap);

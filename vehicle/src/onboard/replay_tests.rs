@@ -144,10 +144,14 @@ impl Rig {
         Self {
             core: VehicleCore::new(setup, &m).expect("core"),
             plant,
-            link: LinkCore::new(&LinkConfig::new(vec![Endpoint::UdpIn(SocketAddr::from((
-                [127, 0, 0, 1],
-                14560,
-            )))])),
+            link: LinkCore::new(&LinkConfig {
+                // The core builds `.tlog` records only when a log is open; it never opens it.
+                tlog: Some(std::path::PathBuf::from("replay.tlog")),
+                ..LinkConfig::new(vec![Endpoint::UdpIn(SocketAddr::from((
+                    [127, 0, 0, 1],
+                    14560,
+                )))])
+            }),
             m,
             base: Instant::now(),
             sent: Vec::new(),

@@ -20,7 +20,7 @@ use super::PlantChoice;
 use super::RunConfig;
 use super::pacer::{Pacer, Speed};
 use super::setup::{load_params, signing_key};
-use crate::link::{DEFAULT_PEER_TIMEOUT, Inbound, Link, LinkConfig};
+use crate::link::{DEFAULT_PEER_TIMEOUT, Inbound, Link, LinkConfig, Role};
 use crate::mav::{Identity, Persistence};
 use crate::onboard::{Decided, Inputs, Report, Request, Rotors, Setup, VehicleCore};
 use crate::params::file;
@@ -79,6 +79,7 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
         signing: signing_key(cfg.signing_key.as_deref())?,
         tlog: cfg.log.clone(),
         peer_timeout: DEFAULT_PEER_TIMEOUT,
+        role: Role::Vehicle,
     };
     let link = Link::bind(link_cfg).await?;
     let addrs: Vec<String> = link.local_addrs().iter().map(|a| a.to_string()).collect();

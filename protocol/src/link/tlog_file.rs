@@ -15,6 +15,7 @@ pub(crate) struct TlogFile {
     path: PathBuf,
     out: Option<BufWriter<File>>,
     errors: u64,
+    records: u64,
 }
 
 impl TlogFile {
@@ -25,20 +26,30 @@ impl TlogFile {
             path: path.to_owned(),
             out: Some(BufWriter::with_capacity(64 * 1024, file)),
             errors: 0,
+            records: 0,
         })
     }
 
     pub(crate) fn write(&mut self, record: &[u8]) {
-        if let Some(out) = &mut self.out
-            && let Err(e) = out.write_all(record)
-        {
-            tracing::error!(
-                "tlog {}: write failed, logging stops: {e}",
-                self.path.display()
-            );
-            self.out = None;
-            self.errors += 1;
+        let Some(out) = &mut self.out else {
+            return;
+        };
+        match out.write_all(record) {
+            Ok(()) => self.records += 1,
+            Err(e) => {
+                tracing::error!(
+                    "tlog {}: write failed, logging stops: {e}",
+                    self.path.display()
+                );
+                self.out = None;
+                self.errors += 1;
+            }
         }
+    }
+
+    /// Records written so far.
+    pub(crate) fn records(&self) -> u64 {
+        self.records
     }
 
     /// Write and flush failures so far.

@@ -4,12 +4,13 @@
 use std::net::SocketAddr;
 use std::time::Duration;
 
-use heli_protocol::dialect::{HEARTBEAT_DATA, MavMessage};
-use heli_protocol::{Encoder, Outbound, parse_datagram};
+use crate::dialect::{HEARTBEAT_DATA, MavMessage};
+use crate::{Encoder, Outbound, parse_datagram};
 use tokio::net::UdpSocket;
 use tokio::time::timeout;
 
-use super::{Destination, Endpoint, InboundMessage, Link, LinkConfig};
+use super::{Destination, InboundMessage, Link, LinkConfig};
+use crate::endpoint::Endpoint;
 
 const WAIT: Duration = Duration::from_secs(5);
 
@@ -155,4 +156,44 @@ async fn tlog_write_failure_is_counted_once_and_the_link_keeps_sending() {
     );
     assert_eq!(link.stats().sent, 5000);
     assert!(matches!(gcs_recv(&target).await, MavMessage::HEARTBEAT(_)));
+}
+
+#[cfg(target_os = "linux")]
+#[tokio::test]
+async fn datagrams_the_kernel_drops_are_counted() {
+    let mut link = Link::bind(LinkConfig::new(vec![Endpoint::UdpIn(loopback0())]))
+        .await
+        .expect("binds");
+    let to = link.local_addrs()[0];
+    let gcs = UdpSocket::bind(loopback0()).await.expect("bind");
+    // Far more than the queue (1024) and the kernel's receive buffer hold while the link
+    // is not read: the kernel must drop some.
+    let sent = 6000u64;
+    let junk = [0x55u8; 1000];
+    for _ in 0..sent {
+        gcs.send_to(&junk, to).await.expect("loopback send");
+    }
+    // Drain until nothing more comes (bounded in passes and time).
+    let mut last = u64::MAX;
+    for _ in 0..500 {
+        while link.try_recv().is_some() {}
+        tokio::time::sleep(Duration::from_millis(10)).await;
+        while link.try_recv().is_some() {}
+        let now = link.stats().datagrams;
+        if now == last {
+            break;
+        }
+        last = now;
+    }
+    // The counter arrives with the next datagram that gets through.
+    gcs_send(&gcs, to, 7).await;
+    let got = link.recv_within(WAIT).await;
+    assert_eq!(got.len(), 1, "the heartbeat after the flood");
+    let s = link.stats();
+    assert!(s.dropped_kernel > 0, "{s:?}");
+    assert_eq!(
+        s.datagrams + s.dropped_kernel,
+        sent + 1,
+        "every datagram is either received or counted as dropped: {s:?}"
+    );
 }

@@ -10,24 +10,29 @@
 use std::net::SocketAddr;
 use std::time::Instant;
 
-use heli_protocol::enum_repair::repair_enum;
-use heli_protocol::mavlink::Message;
-use heli_protocol::signing::{Admission, DropReason, Verifier, admit, signing_timestamp};
-use heli_protocol::tlog::never_log;
-use heli_protocol::{
+use crate::enum_repair::repair_enum;
+use crate::mavlink::Message;
+use crate::signing::{Admission, DropReason, Verifier, admit_allowing, signing_timestamp};
+use crate::tlog::never_log;
+use crate::{
     DecodeError, Encoder, Frame, Outbound, SigningKey, parse_datagram, raw_command_id,
     raw_mission_item, tlog_record,
 };
 
 use super::peers::{PeerId, PeerTable};
-use super::{Destination, Endpoint, Inbound, InboundMessage, LinkConfig, LinkStats};
+use super::{
+    Destination, Inbound, InboundMessage, LinkConfig, LinkStats, MAX_REFUSED_QUEUE, Refusal,
+    Refused, Role,
+};
+use crate::endpoint::Endpoint;
 
 /// What to do with a datagram's worth of work.
 #[derive(Debug, Default)]
 pub struct Received {
     /// Messages for the state machine, in arrival order.
     pub inbound: Vec<Inbound>,
-    /// `.tlog` records of every admitted frame (except SETUP_SIGNING, which holds the key).
+    /// `.tlog` records of every admitted frame (except SETUP_SIGNING, which holds the key);
+    /// empty when the config has no log.
     pub tlog: Vec<Vec<u8>>,
 }
 
@@ -64,6 +69,40 @@ pub fn addressed_to(
     ok(target_system, system_id) && ok(target_component, component_id)
 }
 
+/// A message's target system and component, where it has them.
+type Target = (Option<u8>, Option<u8>);
+
+/// A frame the dialect could not decode that still deserves an answer, with its target ids.
+fn repair(msg_id: u32, frame: &Frame) -> Option<(InboundMessage, Target)> {
+    // A command the dialect cannot decode (unknown MAV_CMD, or an unknown MAV_FRAME in
+    // COMMAND_INT) still deserves its COMMAND_ACK: hand over its raw id.
+    if let Some(c) = raw_command_id(msg_id, frame.payload()) {
+        let target = (Some(c.target_system), Some(c.target_component));
+        let message = InboundMessage::UnknownCommand {
+            command: c.command,
+            target_system: c.target_system,
+            target_component: c.target_component,
+        };
+        return Some((message, target));
+    }
+    // A mission item with an unknown MAV_CMD or MAV_FRAME: the upload it belongs to must be
+    // refused with MAV_MISSION_UNSUPPORTED, not left to time out.
+    if let Some(i) = raw_mission_item(msg_id, frame.payload()) {
+        let target = (Some(i.target_system), Some(i.target_component));
+        let message = InboundMessage::UndecodableMissionItem {
+            seq: i.seq,
+            command: i.command,
+            mission_type: i.mission_type,
+        };
+        return Some((message, target));
+    }
+    // PARAM_SET / mission requests with an undefined param_type or mission_type still deserve
+    // their PARAM_VALUE or MISSION_ACK.
+    let (m, value) = repair_enum(frame.version, msg_id, frame.payload())?;
+    let target = (m.target_system_id(), m.target_component_id());
+    Some((InboundMessage::InvalidEnum { message: m, value }, target))
+}
+
 /// The link's state apart from its sockets.
 #[derive(Debug)]
 pub struct LinkCore {
@@ -76,6 +115,10 @@ pub struct LinkCore {
     encoders: Vec<Encoder>,
     peers: PeerTable,
     stats: LinkStats,
+    role: Role,
+    /// Whether `.tlog` records are wanted (a log is open); without one none are built.
+    logging: bool,
+    refused: Vec<Refused>,
 }
 
 impl LinkCore {
@@ -107,6 +150,9 @@ impl LinkCore {
                 .collect(),
             peers: PeerTable::new(&targets, cfg.peer_timeout),
             stats: LinkStats::default(),
+            role: cfg.role,
+            logging: cfg.tlog.is_some(),
+            refused: Vec::new(),
         };
         core.set_signing(cfg.signing.clone());
         core
@@ -178,23 +224,37 @@ impl LinkCore {
         unix_time_us: u64,
         out: &mut Received,
     ) {
-        let authenticated = match admit(
+        let authenticated = match admit_allowing(
             self.key.as_ref(),
             &mut self.verifier,
             &frame,
             signing_timestamp(unix_time_us),
+            self.role.unsigned_allowed(),
         ) {
             Admission::Accept { authenticated } => authenticated,
-            Admission::Drop(DropReason::Unsigned) => {
-                self.stats.dropped_unsigned += 1;
-                return;
-            }
-            Admission::Drop(DropReason::BadSignature(_)) => {
-                self.stats.dropped_bad_signature += 1;
+            Admission::Drop(reason) => {
+                let refusal = match reason {
+                    DropReason::Unsigned => {
+                        self.stats.dropped_unsigned += 1;
+                        Refusal::Unsigned
+                    }
+                    DropReason::BadSignature(_) => {
+                        self.stats.dropped_bad_signature += 1;
+                        Refusal::BadSignature
+                    }
+                };
+                if self.role == Role::GroundStation && self.refused.len() < MAX_REFUSED_QUEUE {
+                    self.refused.push(Refused {
+                        header: frame.header,
+                        msg_id: frame.msg_id,
+                        refusal,
+                    });
+                }
                 return;
             }
         };
-        if !never_log(frame.msg_id) {
+        // Recorded before the peer table decides, so frames of refused peers are in the log too.
+        if self.logging && !never_log(frame.msg_id) {
             out.tlog.push(tlog_record(unix_time_us, &frame.raw));
         }
         let peer = match self.udpout.get(endpoint) {
@@ -205,96 +265,21 @@ impl LinkCore {
             _ => match self.peers.heard(endpoint, from, now, authenticated) {
                 Some(id) => id,
                 None => {
-                    // Table full of ground stations being served: see peers' admission rule.
+                    // Table full of peers being served: see peers' admission rule.
                     self.stats.refused_peers += 1;
                     return;
                 }
             },
         };
-        if frame.header.system_id == u32::from(self.system_id)
-            && frame.header.component_id == self.component_id
-        {
-            // Our own frames echoed back (a router looping them): never act on them.
-            self.stats.dropped_other_target += 1;
-            return;
-        }
-        let message = match frame.message {
-            Ok(m) => {
-                if !addressed_to(
-                    m.target_system_id(),
-                    m.target_component_id(),
-                    self.system_id,
-                    self.component_id,
-                ) {
-                    self.stats.dropped_other_target += 1;
-                    return;
-                }
-                InboundMessage::Known(m)
-            }
-            // A payload of impossible length is not that message at all: never executed,
-            // never answered.
-            Err(DecodeError::BadLength { .. }) => {
-                self.stats.dropped_undecodable += 1;
-                return;
-            }
-            // A command the dialect cannot decode (unknown MAV_CMD, or an unknown MAV_FRAME
-            // in COMMAND_INT) still deserves its COMMAND_ACK: hand over its raw id.
-            Err(_) => match raw_command_id(frame.msg_id, frame.payload()) {
-                Some(c) => {
-                    if !addressed_to(
-                        Some(c.target_system),
-                        Some(c.target_component),
-                        self.system_id,
-                        self.component_id,
-                    ) {
-                        self.stats.dropped_other_target += 1;
-                        return;
-                    }
-                    InboundMessage::UnknownCommand {
-                        command: c.command,
-                        target_system: c.target_system,
-                        target_component: c.target_component,
-                    }
-                }
-                // A mission item with an unknown MAV_CMD or MAV_FRAME: the upload it belongs
-                // to must be refused with MAV_MISSION_UNSUPPORTED, not left to time out.
-                None => match raw_mission_item(frame.msg_id, frame.payload()) {
-                    Some(i) => {
-                        if !addressed_to(
-                            Some(i.target_system),
-                            Some(i.target_component),
-                            self.system_id,
-                            self.component_id,
-                        ) {
-                            self.stats.dropped_other_target += 1;
-                            return;
-                        }
-                        InboundMessage::UndecodableMissionItem {
-                            seq: i.seq,
-                            command: i.command,
-                            mission_type: i.mission_type,
-                        }
-                    }
-                    // PARAM_SET / mission requests with an undefined param_type or mission_type
-                    // still deserve their PARAM_VALUE or MISSION_ACK.
-                    None => match repair_enum(frame.version, frame.msg_id, frame.payload()) {
-                        Some((m, value)) => {
-                            if !addressed_to(
-                                m.target_system_id(),
-                                m.target_component_id(),
-                                self.system_id,
-                                self.component_id,
-                            ) {
-                                self.stats.dropped_other_target += 1;
-                                return;
-                            }
-                            InboundMessage::InvalidEnum { message: m, value }
-                        }
-                        None => {
-                            self.stats.dropped_undecodable += 1;
-                            return;
-                        }
-                    },
+        let message = match self.role {
+            Role::Vehicle => match self.for_the_vehicle(frame.msg_id, &frame) {
+                Some(m) => m,
+                None => return,
+            },
+            Role::GroundStation => match frame.message {
+                Ok(m) => InboundMessage::Known(m),
+                Err(_) => InboundMessage::Undecoded {
+                    msg_id: frame.msg_id,
                 },
             },
         };
@@ -305,6 +290,49 @@ impl LinkCore {
             message,
             signed: authenticated,
         });
+    }
+
+    /// The vehicle's filters on an admitted frame: our own frames echoed back and frames for
+    /// other systems or components are dropped; frames the dialect cannot decode are repaired
+    /// where they still deserve an answer, else dropped. `None` = dropped (and counted).
+    fn for_the_vehicle(&mut self, msg_id: u32, frame: &Frame) -> Option<InboundMessage> {
+        if frame.header.system_id == u32::from(self.system_id)
+            && frame.header.component_id == self.component_id
+        {
+            // Our own frames echoed back (a router looping them): never act on them.
+            self.stats.dropped_other_target += 1;
+            return None;
+        }
+        let (message, target) = match &frame.message {
+            Ok(m) => (
+                InboundMessage::Known(m.clone()),
+                (m.target_system_id(), m.target_component_id()),
+            ),
+            // A payload of impossible length is not that message at all: never executed,
+            // never answered.
+            Err(DecodeError::BadLength { .. }) => {
+                self.stats.dropped_undecodable += 1;
+                return None;
+            }
+            Err(_) => match repair(msg_id, frame) {
+                Some(repaired) => repaired,
+                None => {
+                    self.stats.dropped_undecodable += 1;
+                    return None;
+                }
+            },
+        };
+        if !addressed_to(target.0, target.1, self.system_id, self.component_id) {
+            self.stats.dropped_other_target += 1;
+            return None;
+        }
+        Some(message)
+    }
+
+    /// Frames refused under signing since the last call (ground station role; bounded by
+    /// [`MAX_REFUSED_QUEUE`], beyond which they are only counted).
+    pub fn take_refused(&mut self) -> Vec<Refused> {
+        std::mem::take(&mut self.refused)
     }
 
     /// Plan sending `out` to `dest`: one MAVLink 2 frame per allowed destination, each with
@@ -343,7 +371,7 @@ impl LinkCore {
             };
             match encoder.encode(out, seq, unix_time_us) {
                 Ok(bytes) => {
-                    if planned.tlog.is_none() && !never_log(out.message_id()) {
+                    if self.logging && planned.tlog.is_none() && !never_log(out.message_id()) {
                         planned.tlog = Some(tlog_record(unix_time_us, &bytes));
                     }
                     planned.datagrams.push(Datagram {

@@ -2,7 +2,8 @@
 //! decisions are made by [`LinkCore`]; this file only moves bytes.
 //!
 //! One reader task per socket forwards datagrams into a bounded channel (when the vehicle falls
-//! behind, the kernel's socket buffer drops datagrams instead of our memory growing). `recv`
+//! behind, the kernel's socket buffer drops datagrams instead of our memory growing; those
+//! drops are counted, see [`super::overflow`], into `LinkStats::dropped_kernel`). `recv`
 //! only awaits that channel, and messages of a datagram already parsed wait in a queue, so
 //! `recv` is cancel-safe: a `select!` that drops it loses nothing.
 
@@ -11,15 +12,18 @@ use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr};
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime};
 
+use crate::{Outbound, SigningKey};
 use anyhow::Context;
-use heli_protocol::{Outbound, SigningKey};
+use tokio::io::Interest;
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
 use super::core::LinkCore;
+use super::overflow;
 use super::tlog_file::TlogFile;
-use super::{Destination, Endpoint, Inbound, LinkConfig, LinkStats, PeerId};
+use super::{Destination, Inbound, LinkConfig, LinkStats, PeerId, Refused};
+use crate::endpoint::Endpoint;
 
 /// Datagrams queued between the reader tasks and `recv` at most.
 const QUEUE: usize = 1024;
@@ -30,7 +34,7 @@ const ERROR_BACKOFF: Duration = Duration::from_millis(10);
 
 /// Wall-clock time in µs since the Unix epoch: the clock of signing timestamps and `.tlog`
 /// records (both conventions are wall time). 0 if the system clock is before 1970.
-fn unix_time_us() -> u64 {
+pub fn unix_time_us() -> u64 {
     SystemTime::now()
         .duration_since(SystemTime::UNIX_EPOCH)
         .map(|d| d.as_micros() as u64)
@@ -47,9 +51,12 @@ struct Received {
     endpoint: usize,
     from: SocketAddr,
     bytes: Vec<u8>,
+    /// The socket's kernel drop counter when this datagram was queued (SO_RXQ_OVFL), where
+    /// the kernel tells it.
+    kernel_drops: Option<u32>,
 }
 
-/// The vehicle's UDP link. See the module docs of [`super`].
+/// The UDP link of the vehicle or a ground station. See the module docs of [`super`].
 #[derive(Debug)]
 pub struct Link {
     core: LinkCore,
@@ -59,6 +66,8 @@ pub struct Link {
     readers: Vec<JoinHandle<()>>,
     pending: VecDeque<Inbound>,
     tlog: Option<TlogFile>,
+    /// Each socket's latest kernel drop counter (datagrams its full receive buffer lost).
+    kernel_drops: Vec<u32>,
 }
 
 impl Drop for Link {
@@ -71,13 +80,20 @@ impl Drop for Link {
 
 async fn reader(endpoint: usize, socket: Arc<UdpSocket>, tx: mpsc::Sender<Received>) {
     let mut buf = vec![0u8; MAX_DATAGRAM];
+    let mut control = overflow::control_buffer();
     loop {
-        match socket.recv_from(&mut buf).await {
-            Ok((n, from)) => {
+        let got = socket
+            .async_io(Interest::READABLE, || {
+                overflow::recv_from(&socket, &mut buf, &mut control)
+            })
+            .await;
+        match got {
+            Ok((n, from, kernel_drops)) => {
                 let d = Received {
                     endpoint,
                     from,
                     bytes: buf[..n].to_vec(),
+                    kernel_drops,
                 };
                 if tx.send(d).await.is_err() {
                     return; // the Link is gone
@@ -110,6 +126,9 @@ impl Link {
             let s = UdpSocket::bind(bind_to)
                 .await
                 .with_context(|| format!("cannot open link {e} (bind {bind_to})"))?;
+            if let Err(err) = overflow::enable(&s) {
+                tracing::warn!("link {e}: datagrams the kernel drops will not be counted: {err}");
+            }
             sockets.push(Arc::new(s));
         }
         let local_addrs = sockets
@@ -132,6 +151,7 @@ impl Link {
             readers,
             pending: VecDeque::new(),
             tlog,
+            kernel_drops: vec![0; cfg.endpoints.len()],
         })
     }
 
@@ -142,6 +162,9 @@ impl Link {
     }
 
     fn absorb(&mut self, d: Received) {
+        if let (Some(n), Some(last)) = (d.kernel_drops, self.kernel_drops.get_mut(d.endpoint)) {
+            *last = n;
+        }
         let now = now();
         self.core.expire(now);
         let r = self
@@ -168,6 +191,22 @@ impl Link {
                 None => return std::future::pending().await,
             }
         }
+    }
+
+    /// The next message, waiting at most `timeout`, and every message already received after
+    /// it (empty on timeout). Cancel-safe.
+    pub async fn recv_within(&mut self, timeout: Duration) -> Vec<Inbound> {
+        let Ok(first) = tokio::time::timeout(timeout, self.recv()).await else {
+            return Vec::new();
+        };
+        let mut out = vec![first];
+        out.extend(std::iter::from_fn(|| self.try_recv()));
+        out
+    }
+
+    /// Frames refused under signing since the last call (kept in the ground-station role).
+    pub fn take_refused(&mut self) -> Vec<Refused> {
+        self.core.take_refused()
     }
 
     /// A message already received, without waiting (for loops that poll between steps).
@@ -209,6 +248,8 @@ impl Link {
     pub fn stats(&self) -> LinkStats {
         LinkStats {
             tlog_errors: self.tlog.as_ref().map_or(0, TlogFile::errors),
+            tlog_records: self.tlog.as_ref().map_or(0, TlogFile::records),
+            dropped_kernel: self.kernel_drops.iter().map(|&n| u64::from(n)).sum(),
             ..self.core.stats()
         }
     }

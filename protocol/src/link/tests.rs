@@ -3,13 +3,14 @@
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use heli_protocol::dialect::{COMMAND_LONG_DATA, HEARTBEAT_DATA, MavCmd, MavMessage};
-use heli_protocol::mavlink::{self, MavHeader};
-use heli_protocol::signing::Verifier;
-use heli_protocol::{Encoder, Outbound, SigningKey, parse_datagram};
+use crate::dialect::{COMMAND_LONG_DATA, HEARTBEAT_DATA, MavCmd, MavMessage};
+use crate::mavlink::{self, MavHeader};
+use crate::signing::Verifier;
+use crate::{Encoder, Outbound, SigningKey, parse_datagram};
 
 use super::core::{LinkCore, addressed_to};
-use super::{Destination, Endpoint, InboundMessage, LinkConfig};
+use super::{Destination, InboundMessage, LinkConfig};
+use crate::endpoint::Endpoint;
 
 const UNIX_US: u64 = 1_750_000_000_000_000;
 
@@ -23,6 +24,8 @@ fn config(signing: Option<SigningKey>) -> LinkConfig {
         Endpoint::UdpOut(addr(14550)),
     ]);
     cfg.signing = signing;
+    // The core only asks whether a log is open; it never touches the file.
+    cfg.tlog = Some(std::path::PathBuf::from("core-test.tlog"));
     cfg
 }
 
@@ -177,7 +180,7 @@ fn unknown_commands_surface_for_an_unsupported_ack() {
     let mut payload = vec![0u8; 28];
     payload.extend_from_slice(&60123u16.to_le_bytes());
     payload.extend_from_slice(&[1, 1]);
-    let frame = |p: &[u8]| heli_protocol::encode::encode_v2_frame(255, 190, 0, 76, p, 152, None);
+    let frame = |p: &[u8]| crate::encode::encode_v2_frame(255, 190, 0, 76, p, 152, None);
     let mut core = LinkCore::new(&config(None));
     let r = core.on_datagram(0, addr(5000), &frame(&payload), Instant::now(), UNIX_US);
     assert_eq!(
@@ -254,7 +257,7 @@ fn signing_refuses_unsigned_and_wrong_key_and_gates_telemetry() {
             panic!()
         };
         assert!(f.signed);
-        let now = heli_protocol::signing::signing_timestamp(UNIX_US);
+        let now = crate::signing::signing_timestamp(UNIX_US);
         assert_eq!(verifier.verify(&key(), f, now), Ok(()));
     }
     // The tlog record has no signature.
@@ -334,7 +337,7 @@ fn datagrams_on_a_udpout_socket_belong_to_its_target() {
 
 #[test]
 fn setup_signing_never_reaches_the_log() {
-    use heli_protocol::dialect::SETUP_SIGNING_DATA;
+    use crate::dialect::SETUP_SIGNING_DATA;
     let mut core = LinkCore::new(&config(Some(key())));
     let setup = MavMessage::SETUP_SIGNING(SETUP_SIGNING_DATA {
         target_system: 1,
@@ -358,8 +361,8 @@ fn setup_signing_never_reaches_the_log() {
 
 #[test]
 fn param_set_and_mission_requests_with_undefined_types_still_surface() {
-    use heli_protocol::dialect::{MISSION_COUNT_DATA, PARAM_SET_DATA};
-    use heli_protocol::enum_repair::with_raw_byte;
+    use crate::dialect::{MISSION_COUNT_DATA, PARAM_SET_DATA};
+    use crate::enum_repair::with_raw_byte;
     use mavlink::Message;
     let ser = |m: &MavMessage| {
         let mut buf = [0u8; 255];
@@ -367,7 +370,7 @@ fn param_set_and_mission_requests_with_undefined_types_still_surface() {
         buf[..n].to_vec()
     };
     let frame = |id: u32, p: &[u8]| {
-        heli_protocol::encode::encode_v2_frame(255, 190, 0, id, p, MavMessage::extra_crc(id), None)
+        crate::encode::encode_v2_frame(255, 190, 0, id, p, MavMessage::extra_crc(id), None)
     };
     let set = ser(&MavMessage::PARAM_SET(PARAM_SET_DATA {
         param_value: 2.0,
@@ -399,4 +402,157 @@ fn param_set_and_mission_requests_with_undefined_types_still_surface() {
         }
     }
     assert_eq!(core.stats().dropped_undecodable, 0);
+}
+
+#[test]
+fn without_a_log_no_records_are_built() {
+    let mut cfg = config(None);
+    cfg.tlog = None;
+    let mut core = LinkCore::new(&cfg);
+    let r = core.on_datagram(
+        0,
+        addr(5000),
+        &gcs_frame(&heartbeat(), None, 0),
+        Instant::now(),
+        UNIX_US,
+    );
+    assert_eq!(r.inbound.len(), 1);
+    assert!(r.tlog.is_empty());
+    let planned = core.plan_send(Destination::All, &Outbound::Message(heartbeat()), UNIX_US);
+    assert_eq!(planned.datagrams.len(), 2);
+    assert!(planned.tlog.is_none());
+}
+
+#[test]
+fn frames_of_refused_peers_are_still_logged() {
+    let t0 = Instant::now();
+    let mut core = LinkCore::new(&config(None));
+    for port in 0..super::peers::MAX_PEERS as u16 {
+        core.on_datagram(
+            0,
+            addr(6000 + port),
+            &gcs_frame(&heartbeat(), None, 0),
+            t0,
+            UNIX_US,
+        );
+    }
+    let r = core.on_datagram(
+        0,
+        addr(5999),
+        &gcs_frame(&heartbeat(), None, 0),
+        t0,
+        UNIX_US,
+    );
+    assert!(r.inbound.is_empty(), "the table is full of active peers");
+    assert_eq!(core.stats().refused_peers, 1);
+    assert_eq!(r.tlog.len(), 1, "but the frame is in the log");
+}
+
+fn ground_station(signing: Option<SigningKey>) -> LinkCore {
+    let mut cfg = LinkConfig::ground_station(vec![Endpoint::UdpIn(addr(14550))], 255, 190);
+    cfg.signing = signing;
+    LinkCore::new(&cfg)
+}
+
+/// The vehicle's frame (1/1), signed with `key` if given.
+fn vehicle_frame(m: &MavMessage, key: Option<SigningKey>, seq: u8, unix_us: u64) -> Vec<u8> {
+    let mut enc = Encoder::new(1, 1);
+    enc.set_signing(key, 0);
+    enc.encode(&Outbound::Message(m.clone()), seq, unix_us)
+        .expect("encodes")
+}
+
+#[test]
+fn ground_station_without_a_key_takes_everything_and_filters_no_target() {
+    use super::Refused;
+    let mut gcs = ground_station(None);
+    let t0 = Instant::now();
+    let other = command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 7, 7);
+    for m in [heartbeat(), other] {
+        let r = gcs.on_datagram(
+            0,
+            addr(14560),
+            &vehicle_frame(&m, Some(key()), 0, UNIX_US),
+            t0,
+            UNIX_US,
+        );
+        assert!(matches!(&r.inbound[..], [i] if i.message == InboundMessage::Known(m.clone())));
+    }
+    // A frame the dialect cannot decode is delivered for the link-quality figures.
+    let unknown = crate::encode::encode_v2_frame(1, 1, 0, 60_000, &[1, 2, 3], 0, None);
+    let r = gcs.on_datagram(0, addr(14560), &unknown, t0, UNIX_US);
+    assert!(matches!(
+        &r.inbound[..],
+        [i] if i.message == InboundMessage::Undecoded { msg_id: 60_000 }
+    ));
+    assert_eq!(gcs.take_refused(), Vec::<Refused>::new());
+}
+
+#[test]
+fn ground_station_with_a_key_refuses_unsigned_heartbeats_and_bad_signatures() {
+    use super::Refusal;
+    use crate::dialect::RADIO_STATUS_DATA;
+    let t0 = Instant::now();
+    let mut gcs = ground_station(Some(key()));
+    let from = addr(14560);
+    let unsigned = gcs.on_datagram(
+        0,
+        from,
+        &vehicle_frame(&heartbeat(), None, 0, UNIX_US),
+        t0,
+        UNIX_US,
+    );
+    assert!(
+        unsigned.inbound.is_empty(),
+        "no unsigned HEARTBEAT for a ground station"
+    );
+    // A radio's RADIO_STATUS is the one unsigned message taken.
+    let radio = MavMessage::RADIO_STATUS(RADIO_STATUS_DATA::default());
+    let r = gcs.on_datagram(
+        0,
+        from,
+        &vehicle_frame(&radio, None, 1, UNIX_US),
+        t0,
+        UNIX_US,
+    );
+    assert_eq!(r.inbound.len(), 1);
+    let wrong = SigningKey::from_bytes([7; 32]);
+    let forged = vehicle_frame(&heartbeat(), Some(wrong), 2, UNIX_US);
+    assert!(
+        gcs.on_datagram(0, from, &forged, t0, UNIX_US)
+            .inbound
+            .is_empty()
+    );
+    let good = vehicle_frame(&heartbeat(), Some(key()), 3, UNIX_US);
+    assert_eq!(
+        gcs.on_datagram(0, from, &good, t0, UNIX_US).inbound.len(),
+        1
+    );
+    assert!(
+        gcs.on_datagram(0, from, &good, t0, UNIX_US)
+            .inbound
+            .is_empty(),
+        "replay"
+    );
+    // A stream a minute stale is refused.
+    let stale = vehicle_frame(&heartbeat(), Some(key()), 4, UNIX_US - 120_000_000);
+    let mut fresh = ground_station(Some(key()));
+    assert!(
+        fresh
+            .on_datagram(0, from, &stale, t0, UNIX_US)
+            .inbound
+            .is_empty()
+    );
+    let why: Vec<Refusal> = gcs.take_refused().iter().map(|r| r.refusal).collect();
+    assert_eq!(
+        why,
+        vec![
+            Refusal::Unsigned,
+            Refusal::BadSignature,
+            Refusal::BadSignature
+        ]
+    );
+    assert!(gcs.take_refused().is_empty(), "taken once");
+    assert_eq!(gcs.stats().dropped_unsigned, 1);
+    assert_eq!(gcs.stats().dropped_bad_signature, 2);
 }
