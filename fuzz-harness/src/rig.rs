@@ -15,10 +15,19 @@
 //! Invariants checked after every step: nothing the vehicle sends fails to encode; every
 //! parameter is finite and inside its table range; the commanded target is finite.
 
+// The legacy mission and mode messages are part of what ground stations send.
+#![allow(deprecated)]
+
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use heli_protocol::mavlink::{MavlinkVersion, Message};
+use heli_protocol::dialect::{
+    COMMAND_INT_DATA, COMMAND_LONG_DATA, HEARTBEAT_DATA, MISSION_ACK_DATA, MISSION_CLEAR_ALL_DATA,
+    MISSION_COUNT_DATA, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA, MISSION_REQUEST_DATA,
+    MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA, MISSION_SET_CURRENT_DATA,
+    PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA, SET_MODE_DATA,
+};
+use heli_protocol::mavlink::{MavlinkVersion, Message, MessageData};
 use heli_protocol::{MavHeader, MavMessage, Outbound};
 use heli_vehicle::link::core::LinkCore;
 use heli_vehicle::link::{Destination, Endpoint, Inbound, InboundMessage, LinkConfig, PeerId};
@@ -41,10 +50,31 @@ const MAX_LONG_WAITS: u32 = 8;
 
 /// Message ids of the parameter protocol (plus what touches parameters: PREFLIGHT_STORAGE in
 /// COMMAND_LONG, HEARTBEAT for liveness).
-pub const PARAM_MESSAGES: [u32; 6] = [20, 21, 23, 76, 75, 0];
+pub const PARAM_MESSAGES: [u32; 6] = [
+    PARAM_REQUEST_READ_DATA::ID,
+    PARAM_REQUEST_LIST_DATA::ID,
+    PARAM_SET_DATA::ID,
+    COMMAND_LONG_DATA::ID,
+    COMMAND_INT_DATA::ID,
+    HEARTBEAT_DATA::ID,
+];
 /// Message ids of the mission protocol (plus commands and modes that start, pause and jump in
 /// missions).
-pub const MISSION_MESSAGES: [u32; 13] = [44, 73, 39, 43, 51, 40, 47, 45, 41, 76, 75, 11, 0];
+pub const MISSION_MESSAGES: [u32; 13] = [
+    MISSION_COUNT_DATA::ID,
+    MISSION_ITEM_INT_DATA::ID,
+    MISSION_ITEM_DATA::ID,
+    MISSION_REQUEST_LIST_DATA::ID,
+    MISSION_REQUEST_INT_DATA::ID,
+    MISSION_REQUEST_DATA::ID,
+    MISSION_ACK_DATA::ID,
+    MISSION_CLEAR_ALL_DATA::ID,
+    MISSION_SET_CURRENT_DATA::ID,
+    COMMAND_LONG_DATA::ID,
+    COMMAND_INT_DATA::ID,
+    SET_MODE_DATA::ID,
+    HEARTBEAT_DATA::ID,
+];
 
 /// The link core and the vehicle core, wired as the control loop wires them.
 #[derive(Debug)]

@@ -5,14 +5,16 @@
 //! (MAV_RESULT_UNSUPPORTED), so the command id and target are read from the raw payload here,
 //! and [`Outbound::RawCommandAck`] is serialized from raw fields by the encoder.
 
-use crate::dialect::MavMessage;
+use mavlink::MessageData;
+
+use crate::dialect::{COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, MavMessage};
 
 /// COMMAND_INT message id.
-pub const COMMAND_INT_ID: u32 = 75;
+pub const COMMAND_INT_ID: u32 = COMMAND_INT_DATA::ID;
 /// COMMAND_LONG message id.
-pub const COMMAND_LONG_ID: u32 = 76;
+pub const COMMAND_LONG_ID: u32 = COMMAND_LONG_DATA::ID;
 /// COMMAND_ACK message id.
-pub const COMMAND_ACK_ID: u32 = 77;
+pub const COMMAND_ACK_ID: u32 = COMMAND_ACK_DATA::ID;
 /// COMMAND_ACK CRC_EXTRA (from the message definition; checked against the dialect in tests).
 pub const COMMAND_ACK_EXTRA_CRC: u8 = 143;
 

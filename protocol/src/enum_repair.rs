@@ -8,24 +8,30 @@
 //! the message parsed, and the original byte returned beside it, so the state machine can
 //! refuse it properly. Any other undecodable field still makes the message undecodable.
 
-use mavlink::{MavlinkVersion, Message};
+// MISSION_REQUEST is deprecated, and still sent by ground stations in use: it is answered.
+#![allow(deprecated)]
 
-use crate::dialect::MavMessage;
+use mavlink::{MavlinkVersion, Message, MessageData};
+
+use crate::dialect::{
+    MISSION_ACK_DATA, MISSION_CLEAR_ALL_DATA, MISSION_COUNT_DATA, MISSION_REQUEST_DATA,
+    MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA, MavMessage, PARAM_SET_DATA,
+};
 
 /// PARAM_SET's id.
-pub const PARAM_SET_ID: u32 = 23;
+pub const PARAM_SET_ID: u32 = PARAM_SET_DATA::ID;
 /// MISSION_REQUEST's id.
-pub const MISSION_REQUEST_ID: u32 = 40;
+pub const MISSION_REQUEST_ID: u32 = MISSION_REQUEST_DATA::ID;
 /// MISSION_REQUEST_LIST's id.
-pub const MISSION_REQUEST_LIST_ID: u32 = 43;
+pub const MISSION_REQUEST_LIST_ID: u32 = MISSION_REQUEST_LIST_DATA::ID;
 /// MISSION_COUNT's id.
-pub const MISSION_COUNT_ID: u32 = 44;
+pub const MISSION_COUNT_ID: u32 = MISSION_COUNT_DATA::ID;
 /// MISSION_CLEAR_ALL's id.
-pub const MISSION_CLEAR_ALL_ID: u32 = 45;
+pub const MISSION_CLEAR_ALL_ID: u32 = MISSION_CLEAR_ALL_DATA::ID;
 /// MISSION_ACK's id.
-pub const MISSION_ACK_ID: u32 = 47;
+pub const MISSION_ACK_ID: u32 = MISSION_ACK_DATA::ID;
 /// MISSION_REQUEST_INT's id.
-pub const MISSION_REQUEST_INT_ID: u32 = 51;
+pub const MISSION_REQUEST_INT_ID: u32 = MISSION_REQUEST_INT_DATA::ID;
 /// Offset of `mission_type` in MISSION_ACK's payload (after target system, component, type).
 pub const MISSION_ACK_MISSION_TYPE_OFFSET: usize = 3;
 

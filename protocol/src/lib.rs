@@ -10,6 +10,7 @@
 //! - [`mode`]: the flight modes (`custom_mode` numbers and names) and HEARTBEAT `base_mode`.
 //! - [`angles`]: elevation/pitch/travel ↔ ATTITUDE roll/pitch/yaw, quaternions, type_mask bits.
 //! - [`param_id`]: the 16-byte parameter-name field.
+//! - [`setpoint`]: why a SET_ATTITUDE_TARGET is refused, as typed codes (sent as STATUSTEXT).
 //! - [`frame`]: sans-IO parsing of one UDP datagram into MAVLink 1/2 frames.
 //! - [`command`]: raw COMMAND_LONG/INT fields and the [`Outbound`] message type.
 //! - [`encode`]: MAVLink 2 serialization (optionally signed) of an [`Outbound`].
@@ -20,6 +21,8 @@
 //! - [`endpoint`]: the `udpin:IP:PORT` / `udpout:IP:PORT` link address syntax.
 //! - [`signing`]: the signing key, signature verification with replay protection, and the
 //!   admission rule for unsigned frames.
+//! - [`telemetry`]: the vehicle's NAMED_VALUE_FLOAT names and the weights layout of its
+//!   DEBUG_FLOAT_ARRAY messages.
 //! - [`tlog`]: `.tlog` records with signatures stripped.
 //! - [`ftp`]: the MAVLink FTP payload codec (opcodes, NAK codes, header) and its CRC-32.
 //! - [`metadata`]: the component-metadata JSON schema (general and parameter files) that
@@ -45,7 +48,9 @@ pub mod mission_item;
 pub mod mission_raw;
 pub mod mode;
 pub mod param_id;
+pub mod setpoint;
 pub mod signing;
+pub mod telemetry;
 pub mod tlog;
 
 pub use mavlink;

@@ -2,10 +2,17 @@
 //! unknown MAV_CMD or MAV_FRAME), so the vehicle can still refuse it with
 //! MAV_MISSION_UNSUPPORTED instead of letting the upload time out.
 
+// MISSION_ITEM is deprecated, and still sent by ground stations in use: it is answered.
+#![allow(deprecated)]
+
+use mavlink::MessageData;
+
+use crate::dialect::{MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA};
+
 /// MISSION_ITEM's message id.
-pub const MISSION_ITEM_ID: u32 = 39;
+pub const MISSION_ITEM_ID: u32 = MISSION_ITEM_DATA::ID;
 /// MISSION_ITEM_INT's message id.
-pub const MISSION_ITEM_INT_ID: u32 = 73;
+pub const MISSION_ITEM_INT_ID: u32 = MISSION_ITEM_INT_DATA::ID;
 /// Both messages put seq (u16), command (u16), target system, target component, frame,
 /// current, autocontinue and mission_type after seven 4-byte fields.
 const SEQ_OFFSET: usize = 28;

@@ -11,12 +11,16 @@
 //! SETUP_SIGNING carries the secret key in its payload, so it must never be logged at all:
 //! callers check [`never_log`] before writing a record.
 
+use mavlink::MessageData;
+
+use crate::dialect::SETUP_SIGNING_DATA;
+
 use mavlink::calculate_crc;
 
 use crate::frame::{CRC_LEN, IFLAG_SIGNED, SIGNATURE_LEN, STX_V2, V2_HEADER_LEN};
 
 /// SETUP_SIGNING message id.
-pub const SETUP_SIGNING_ID: u32 = 256;
+pub const SETUP_SIGNING_ID: u32 = SETUP_SIGNING_DATA::ID;
 
 /// Whether frames of this message id must stay out of logs (they carry key material).
 pub fn never_log(msg_id: u32) -> bool {

@@ -5,6 +5,8 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use heli_protocol::FlightMode;
 use heli_protocol::angles::wrap_pi;
+use heli_protocol::setpoint::SetpointRefusal;
+use heli_protocol::telemetry::NamedValue;
 use serde_json::json;
 
 use super::describe::{vehicle_json, vehicle_line};
@@ -173,14 +175,14 @@ pub async fn setpoint(opts: &LinkOpts, elevation_deg: f64, travel_deg: f64) -> a
             for e in events {
                 if let Event::Text(l) = e
                     && l.sysid == sysid
-                    && l.text.starts_with("setpoint")
+                    && SetpointRefusal::code_of(&l.text).is_some()
                 {
                     return true;
                 }
             }
             g.vehicle(sysid).is_some_and(|v| {
                 let t = &v.telemetry;
-                let tgt = t.named.get("TRAV_TGT").copied();
+                let tgt = t.value(NamedValue::TravelTarget);
                 let elev_ref = t.references.map(|r| r[0]);
                 v.telemetry
                     .history
@@ -196,15 +198,14 @@ pub async fn setpoint(opts: &LinkOpts, elevation_deg: f64, travel_deg: f64) -> a
         for e in s.take_events() {
             if let Event::Text(l) = e
                 && l.sysid == sysid
-                && l.text.starts_with("setpoint")
+                && SetpointRefusal::code_of(&l.text).is_some()
             {
                 refusal = Some(l.text);
             }
         }
         ok = s.gcs.vehicle(sysid).is_some_and(|v| {
             let t = &v.telemetry;
-            t.named
-                .get("TRAV_TGT")
+            t.value(NamedValue::TravelTarget)
                 .is_some_and(|x| (x - travel).abs().to_degrees() < TRAVEL_MATCH_DEG)
                 && t.references
                     .is_some_and(|r| (r[0] - elevation).abs().to_degrees() < ELEVATION_MATCH_DEG)

@@ -15,13 +15,11 @@ use heli_protocol::FlightMode;
 use heli_protocol::angles::{euler_from_quaternion, wrap_pi};
 use heli_protocol::dialect::{MavMessage, MavType, MissionState};
 use heli_protocol::mode::is_armed;
+use heli_protocol::telemetry::{NamedValue, weights};
 
 use super::history::History;
 
-/// Floats per DEBUG_FLOAT_ARRAY chunk of weights.
-pub const WEIGHT_CHUNK: usize = 58;
-/// Most weights kept (bounds memory against a hostile array_id).
-pub const MAX_WEIGHTS: usize = WEIGHT_CHUNK * 16;
+use heli_protocol::telemetry::weights::WEIGHT_CHUNK;
 
 /// Histories plotted by the live view, all in degrees or newtons against the GCS clock.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -99,34 +97,42 @@ fn enum_name<T: std::fmt::Debug>(v: &T, prefix: &str) -> String {
 }
 
 impl Telemetry {
+    /// One of the vehicle's named values, when heard.
+    pub fn value(&self, v: NamedValue) -> Option<f64> {
+        self.named.get(v.name()).copied()
+    }
+
     /// Tracking errors e_ε, e_θ, e_ψ, rad, when known.
     pub fn errors(&self) -> Option<[f64; 3]> {
         Some([
-            *self.named.get("ERR_E")?,
-            *self.named.get("ERR_P")?,
-            *self.named.get("ERR_T")?,
+            self.value(NamedValue::ErrorElevation)?,
+            self.value(NamedValue::ErrorPitch)?,
+            self.value(NamedValue::ErrorTravel)?,
         ])
     }
 
     /// ζ_e and ζ_c, when known.
     pub fn zetas(&self) -> Option<[f64; 2]> {
-        Some([*self.named.get("ZETA_E")?, *self.named.get("ZETA_C")?])
+        Some([
+            self.value(NamedValue::ZetaE)?,
+            self.value(NamedValue::ZetaC)?,
+        ])
     }
 
     /// Virtual inputs v1, v2, u2, N, when known.
     pub fn inputs(&self) -> Option<[f64; 3]> {
         Some([
-            *self.named.get("V1")?,
-            *self.named.get("V2")?,
-            *self.named.get("U2")?,
+            self.value(NamedValue::V1)?,
+            self.value(NamedValue::V2)?,
+            self.value(NamedValue::U2)?,
         ])
     }
 
-    /// Unwrapped travel: "TRAVEL" when heard, else ATTITUDE yaw.
+    /// Unwrapped travel: [`NamedValue::Travel`] when heard, else ATTITUDE yaw.
     fn travel_unwrapped(&self, wrapped: f64) -> f64 {
-        match self.named.get("TRAVEL") {
+        match self.value(NamedValue::Travel) {
             // TRAVEL comes at a lower rate than ATTITUDE: add the wrapped change since.
-            Some(&t) => t + wrap_pi(wrapped - wrap_pi(t)),
+            Some(t) => t + wrap_pi(wrapped - wrap_pi(t)),
             None => wrapped,
         }
     }
@@ -181,11 +187,11 @@ impl Telemetry {
                 if name.is_empty() || !v.is_finite() {
                     return;
                 }
-                match name.as_str() {
-                    "TRAV_TGT" => self.travel_target = Some(v),
-                    "V1" => self.history.v1.push(now, v),
-                    "V2" => self.history.v2.push(now, v),
-                    "U2" => self.history.u2.push(now, v),
+                match NamedValue::from_name(&name) {
+                    Some(NamedValue::TravelTarget) => self.travel_target = Some(v),
+                    Some(NamedValue::V1) => self.history.v1.push(now, v),
+                    Some(NamedValue::V2) => self.history.v2.push(now, v),
+                    Some(NamedValue::U2) => self.history.u2.push(now, v),
                     _ => {}
                 }
                 // Bound the map: a sender inventing names must not grow it without end.
@@ -200,13 +206,9 @@ impl Telemetry {
                 self.history.back.push(now, f[1]);
             }
             MavMessage::DEBUG_FLOAT_ARRAY(d) => {
-                if d.name.to_str().unwrap_or("").trim() != "WEIGHTS" || d.array_id == 0 {
+                let Some(start) = weights::offset(d) else {
                     return;
-                }
-                let start = usize::from(d.array_id - 1) * WEIGHT_CHUNK;
-                if start >= MAX_WEIGHTS {
-                    return;
-                }
+                };
                 if self.weights.len() < start + WEIGHT_CHUNK {
                     self.weights.resize(start + WEIGHT_CHUNK, 0.0);
                 }

@@ -15,6 +15,7 @@ use super::param_browser::ParamBrowser;
 use crate::model::history::History;
 use crate::model::{Connection, Gcs, Vehicle};
 use heli_protocol::dialect::MavSeverity;
+use heli_protocol::telemetry::NamedValue;
 
 fn fmt(v: Option<f64>, decimals: usize) -> String {
     v.map_or_else(|| "—".into(), |x| format!("{x:.decimals$}"))
@@ -137,8 +138,8 @@ fn state_panel(f: &mut Frame, area: Rect, v: &Vehicle, gcs: &Gcs, now: f64) {
     )));
     lines.push(Line::from(format!(
         "ζ_e {}  ζ_c {}",
-        fmt(t.named.get("ZETA_E").copied(), 4),
-        fmt(t.named.get("ZETA_C").copied(), 1)
+        fmt(t.value(NamedValue::ZetaE), 4),
+        fmt(t.value(NamedValue::ZetaC), 1)
     )));
     let w = t.weights_trimmed();
     if w.is_empty() {

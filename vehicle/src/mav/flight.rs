@@ -28,6 +28,7 @@ use heli_protocol::angles::{
 use heli_protocol::dialect::{
     MISSION_ITEM_REACHED_DATA, MavResult, MavSeverity, SET_ATTITUDE_TARGET_DATA,
 };
+use heli_protocol::setpoint::SetpointRefusal;
 use heli_protocol::{FlightMode, MavMessage};
 
 /// Largest |rate| (rad/s) on any axis at which arming is allowed.
@@ -407,14 +408,16 @@ impl VehicleLink {
     /// SET_ATTITUDE_TARGET (addressing already checked).
     pub(super) fn setpoint(&mut self, m: &SET_ATTITUDE_TARGET_DATA, snap: &Snapshot) {
         if self.flight.mode != FlightMode::Track {
-            let text = format!("setpoint ignored in {}: needs TRACK", self.flight.mode);
-            self.warn(&text);
+            let why = SetpointRefusal::NotTracking {
+                mode: self.flight.mode.to_string(),
+            };
+            self.warn(&why.to_string());
             return;
         }
         match self.check_setpoint(m, snap) {
             Ok(None) => {}
             Ok(Some((e, t))) => self.set_target(e, t),
-            Err(why) => self.warn(&format!("setpoint refused: {why}")),
+            Err(why) => self.warn(&why.to_string()),
         }
     }
 
@@ -423,47 +426,45 @@ impl VehicleLink {
         &self,
         m: &SET_ATTITUDE_TARGET_DATA,
         snap: &Snapshot,
-    ) -> Result<Option<(f64, f64)>, String> {
+    ) -> Result<Option<(f64, f64)>, SetpointRefusal> {
         let mask = m.type_mask;
         let rates = [m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate];
         if !type_mask_ignores(mask, TYPE_MASK_IGNORE_BODY_RATES)
             && rates.iter().any(|r| !r.is_finite())
         {
-            return Err("body rate not finite".into());
+            return Err(SetpointRefusal::BodyRate);
         }
         if !type_mask_ignores(mask, TYPE_MASK_IGNORE_THROTTLE) && !m.thrust.is_finite() {
-            return Err("thrust not finite".into());
+            return Err(SetpointRefusal::Thrust);
         }
         if type_mask_ignores(mask, TYPE_MASK_IGNORE_ATTITUDE) {
             return Ok(None);
         }
         let euler = euler_from_quaternion(m.q).map_err(|e| match e {
             heli_protocol::angles::QuaternionError::NonFinite(_) => {
-                "quaternion not finite".to_string()
+                SetpointRefusal::QuaternionNotFinite
             }
             heli_protocol::angles::QuaternionError::NotUnit { norm, .. } => {
-                format!("quaternion norm {norm:.3}")
+                SetpointRefusal::QuaternionNorm { norm }
             }
         })?;
         let s = self.params.settings();
         let e = euler.roll;
         if !(e >= s.elevation_min && e <= s.elevation_max) {
-            return Err(format!(
-                "elevation {:.1} deg outside {:.0}..{:.0}",
-                e.to_degrees(),
-                s.elevation_min.to_degrees(),
-                s.elevation_max.to_degrees()
-            ));
+            return Err(SetpointRefusal::Elevation {
+                deg: e.to_degrees(),
+                min: s.elevation_min.to_degrees(),
+                max: s.elevation_max.to_degrees(),
+            });
         }
         // Yaw arrives wrapped: take the travel nearest the present (unwrapped) travel.
         let here = snap.angles[2];
         let t = here + wrap_pi(euler.yaw - here);
         if t.is_nan() || t.abs() > s.travel_max {
-            return Err(format!(
-                "travel {:.0} deg beyond {:.0}",
-                t.to_degrees(),
-                s.travel_max.to_degrees()
-            ));
+            return Err(SetpointRefusal::Travel {
+                deg: t.to_degrees(),
+                max: s.travel_max.to_degrees(),
+            });
         }
         Ok(Some((e, t)))
     }

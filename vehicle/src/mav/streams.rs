@@ -16,26 +16,33 @@ pub const MAX_OVERRIDES: usize = 128;
 
 /// Message ids of every stream the vehicle can send periodically.
 pub mod id {
+    use heli_protocol::dialect::{
+        ACTUATOR_OUTPUT_STATUS_DATA, ATTITUDE_DATA, ATTITUDE_TARGET_DATA, CURRENT_MODE_DATA,
+        DEBUG_FLOAT_ARRAY_DATA, HEARTBEAT_DATA, MISSION_CURRENT_DATA, NAMED_VALUE_FLOAT_DATA,
+        SYS_STATUS_DATA, SYSTEM_TIME_DATA,
+    };
+    use heli_protocol::mavlink::MessageData;
+
     /// HEARTBEAT.
-    pub const HEARTBEAT: u32 = 0;
+    pub const HEARTBEAT: u32 = HEARTBEAT_DATA::ID;
     /// SYS_STATUS.
-    pub const SYS_STATUS: u32 = 1;
+    pub const SYS_STATUS: u32 = SYS_STATUS_DATA::ID;
     /// SYSTEM_TIME.
-    pub const SYSTEM_TIME: u32 = 2;
+    pub const SYSTEM_TIME: u32 = SYSTEM_TIME_DATA::ID;
     /// ATTITUDE.
-    pub const ATTITUDE: u32 = 30;
+    pub const ATTITUDE: u32 = ATTITUDE_DATA::ID;
     /// MISSION_CURRENT.
-    pub const MISSION_CURRENT: u32 = 42;
+    pub const MISSION_CURRENT: u32 = MISSION_CURRENT_DATA::ID;
     /// ATTITUDE_TARGET.
-    pub const ATTITUDE_TARGET: u32 = 83;
+    pub const ATTITUDE_TARGET: u32 = ATTITUDE_TARGET_DATA::ID;
     /// NAMED_VALUE_FLOAT (the whole group of named values).
-    pub const NAMED_VALUE_FLOAT: u32 = 251;
+    pub const NAMED_VALUE_FLOAT: u32 = NAMED_VALUE_FLOAT_DATA::ID;
     /// DEBUG_FLOAT_ARRAY (fuzzy weights).
-    pub const DEBUG_FLOAT_ARRAY: u32 = 350;
+    pub const DEBUG_FLOAT_ARRAY: u32 = DEBUG_FLOAT_ARRAY_DATA::ID;
     /// ACTUATOR_OUTPUT_STATUS (rotor forces).
-    pub const ACTUATOR_OUTPUT_STATUS: u32 = 375;
+    pub const ACTUATOR_OUTPUT_STATUS: u32 = ACTUATOR_OUTPUT_STATUS_DATA::ID;
     /// CURRENT_MODE.
-    pub const CURRENT_MODE: u32 = 436;
+    pub const CURRENT_MODE: u32 = CURRENT_MODE_DATA::ID;
 }
 
 /// Every streamable id, in the order they are served within a tick.

@@ -3,7 +3,8 @@
 //! with the vehicle clock (`time_boot_ms` = simulated time).
 //!
 //! Angles: ATTITUDE roll = elevation ε, pitch = pitch θ, yaw = travel ψ wrapped to (−π, π];
-//! the unwrapped travel goes out as NAMED_VALUE_FLOAT "TRAVEL".
+//! the unwrapped travel goes out as NAMED_VALUE_FLOAT "TRAVEL". The named values and the weights
+//! layout are `heli_protocol::telemetry`'s.
 
 // Legacy messages and commands (SET_MODE, MISSION_ITEM, ...) are still sent by ground
 // stations in use; answering them is the point, so their deprecation is not a warning here.
@@ -17,21 +18,15 @@ use heli_protocol::FlightMode;
 use heli_protocol::MavMessage;
 use heli_protocol::angles::{Euler, TYPE_MASK_IGNORE_THROTTLE, quaternion_from_euler, wrap_pi};
 use heli_protocol::dialect::*;
+use heli_protocol::mavlink::MessageData;
+use heli_protocol::telemetry::{NamedValue, weights};
 
 /// AUTOPILOT_VERSION message id.
-pub const AUTOPILOT_VERSION: u32 = 148;
+pub const AUTOPILOT_VERSION: u32 = AUTOPILOT_VERSION_DATA::ID;
 /// PROTOCOL_VERSION message id.
-pub const PROTOCOL_VERSION: u32 = 300;
+pub const PROTOCOL_VERSION: u32 = PROTOCOL_VERSION_DATA::ID;
 /// AVAILABLE_MODES message id.
-pub const AVAILABLE_MODES: u32 = 435;
-
-/// NAMED_VALUE_FLOAT names, in the order they are sent.
-pub const NAMED_VALUES: [&str; 10] = [
-    "TRAVEL", "TRAV_TGT", "ERR_E", "ERR_P", "ERR_T", "ZETA_E", "ZETA_C", "V1", "V2", "U2",
-];
-
-/// Floats per DEBUG_FLOAT_ARRAY.
-const DEBUG_ARRAY_LEN: usize = 58;
+pub const AVAILABLE_MODES: u32 = AVAILABLE_MODES_DATA::ID;
 
 /// Capabilities advertised in AUTOPILOT_VERSION.
 pub fn capabilities() -> MavProtocolCapability {
@@ -233,46 +228,32 @@ impl VehicleLink {
             }
             id::NAMED_VALUE_FLOAT => {
                 let o = &snap.output;
-                let values = [
-                    a[2],
-                    self.flight.target.1,
-                    snap.errors[0],
-                    snap.errors[1],
-                    snap.errors[2],
-                    snap.zeta_e,
-                    snap.zeta_c,
-                    o.v1,
-                    o.v2,
-                    o.u2,
-                ];
-                NAMED_VALUES
-                    .iter()
-                    .zip(values)
-                    .map(|(name, v)| {
+                let value = |n: NamedValue| match n {
+                    NamedValue::Travel => a[2],
+                    NamedValue::TravelTarget => self.flight.target.1,
+                    NamedValue::ErrorElevation => snap.errors[0],
+                    NamedValue::ErrorPitch => snap.errors[1],
+                    NamedValue::ErrorTravel => snap.errors[2],
+                    NamedValue::ZetaE => snap.zeta_e,
+                    NamedValue::ZetaC => snap.zeta_c,
+                    NamedValue::V1 => o.v1,
+                    NamedValue::V2 => o.v2,
+                    NamedValue::U2 => o.u2,
+                };
+                NamedValue::ALL
+                    .into_iter()
+                    .map(|n| {
                         MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
                             time_boot_ms: ms(t),
-                            value: v as f32,
-                            name: (*name).into(),
+                            value: value(n) as f32,
+                            name: n.name().into(),
                         })
                     })
                     .collect()
             }
-            id::DEBUG_FLOAT_ARRAY => snap
-                .weights
-                .chunks(DEBUG_ARRAY_LEN)
-                .enumerate()
-                .map(|(i, chunk)| {
-                    let mut data = [0.0f32; DEBUG_ARRAY_LEN];
-                    for (d, w) in data.iter_mut().zip(chunk) {
-                        *d = *w as f32;
-                    }
-                    MavMessage::DEBUG_FLOAT_ARRAY(DEBUG_FLOAT_ARRAY_DATA {
-                        time_usec: us(t),
-                        array_id: i as u16 + 1,
-                        name: "WEIGHTS".into(),
-                        data,
-                    })
-                })
+            id::DEBUG_FLOAT_ARRAY => weights::chunks(&snap.weights, us(t))
+                .into_iter()
+                .map(MavMessage::DEBUG_FLOAT_ARRAY)
                 .collect(),
             id::MISSION_CURRENT => {
                 let n = self.missions.items().len();
