@@ -86,16 +86,6 @@ impl Pilot {
         self.tick(m, dt)
     }
 
-    /// Move the set-points (rad); the references follow through the filter.
-    pub fn set_target(&mut self, elevation: f64, travel: f64) {
-        self.reference.set_target(elevation, travel);
-    }
-
-    /// The set-points in force (ε, ψ), rad.
-    pub fn target(&self) -> (f64, f64) {
-        self.reference.target()
-    }
-
     /// The present reference (x*, ẋ*, ẍ*) of elevation and travel.
     pub fn reference(&self) -> Reference {
         self.reference.output()
