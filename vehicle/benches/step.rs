@@ -11,15 +11,28 @@
 //! plant sees the same angles (trigonometry at exactly zero angle is faster and would
 //! flatter the plant).
 //!
+//! `vehicle_paper` puts the whole vehicle core (`VehicleCore::step`: state machine with its
+//! telemetry, health, pilot, metrics) flying `it2` in TRACK next to the pilot path alone.
+//!
 //! Run: `cargo bench -p heli-vehicle --bench step -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use heli_protocol::angles::{Euler, quaternion_from_euler};
+use heli_protocol::dialect::{
+    AttitudeTargetTypemask, COMMAND_LONG_DATA, MavCmd, SET_ATTITUDE_TARGET_DATA,
+};
+use heli_protocol::{FlightMode, MavHeader, MavMessage};
 use heli_sim::{HeliParams, Profile, Scenario};
 use heli_vehicle::control::registry::{CONTROLLERS, Gains};
 use heli_vehicle::eval::run::gains_for_profile;
 use heli_vehicle::eval::{RunSpec, run};
+use heli_vehicle::link::{Inbound, InboundMessage};
+use heli_vehicle::mav::{Identity, Persistence};
 use heli_vehicle::onboard::scheduled::Scheduled;
-use heli_vehicle::plant::{Plant, SimPlant};
+use heli_vehicle::onboard::{Inputs, Rotors, Setup, VehicleCore};
+use heli_vehicle::params::ParamStore;
+use heli_vehicle::plant::{Plant, PlantMeasurement, SimPlant};
+use heli_vehicle::run::setup::profile_gains;
 use std::hint::black_box;
 
 /// Control period, s (Table 2: 100 Hz).
@@ -127,5 +140,137 @@ fn runs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, steps, runs);
+/// The whole vehicle core flying: state machine (telemetry at its default rates, built but
+/// not encoded), health, pilot and metrics, armed in TRACK on the `paper` plant, set-points
+/// alternating between the nominal step and rest every 10 s.
+struct Vehicle {
+    plant: SimPlant,
+    core: VehicleCore,
+    m: PlantMeasurement,
+    k: u64,
+}
+
+fn from_gcs(msg: MavMessage) -> Inbound {
+    Inbound {
+        peer: 1,
+        header: MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: 0,
+        },
+        message: InboundMessage::Known(msg),
+        signed: false,
+    }
+}
+
+fn setpoint(elevation: f64, travel: f64) -> Inbound {
+    from_gcs(MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
+        q: quaternion_from_euler(Euler {
+            roll: elevation,
+            pitch: 0.0,
+            yaw: travel,
+        }),
+        target_system: 1,
+        target_component: 1,
+        type_mask: AttitudeTargetTypemask::from_bits_retain(1 | 2 | 4 | 64),
+        ..Default::default()
+    }))
+}
+
+fn command(command: MavCmd, p1: f32, p2: f32) -> Inbound {
+    from_gcs(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: p1,
+        param2: p2,
+        command,
+        target_system: 1,
+        target_component: 1,
+        ..Default::default()
+    }))
+}
+
+impl Vehicle {
+    fn new(profile: &Profile) -> Self {
+        let mut plant = SimPlant::new(&profile.name, 0).expect("plant");
+        let m = plant.measure();
+        let setup = Setup {
+            id: Identity {
+                system_id: 1,
+                component_id: 1,
+                unix_epoch_us: 0,
+            },
+            store: ParamStore::new(profile_gains(profile)),
+            persistence: Persistence::None,
+            rest_elevation: None,
+            hold_when_disarmed: true,
+            monitor: None,
+            notes: Vec::new(),
+            params_problem: None,
+            signing: false,
+        };
+        let core = VehicleCore::new(setup, &m).expect("core");
+        let mut v = Self {
+            plant,
+            core,
+            m,
+            k: 0,
+        };
+        for _ in 0..60 {
+            v.step(&[]);
+        }
+        let track = FlightMode::Track.custom_mode() as f32;
+        v.step(&[command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0)]);
+        v.step(&[command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, track)]);
+        assert!(v.core.armed(), "the bench vehicle arms");
+        v
+    }
+
+    fn step(&mut self, inbound: &[Inbound]) -> Rotors {
+        let input = Inputs {
+            inbound,
+            measurement: self.m,
+            ..Default::default()
+        };
+        let out = self.core.step(&input, self.k as f64 * DT, DT);
+        match out.rotors {
+            Rotors::Thrust { front, back } => self.plant.step(front, back, DT),
+            Rotors::Off => self.plant.step(0.0, 0.0, DT),
+            Rotors::Hold => {}
+        }
+        self.m = self.plant.measure();
+        self.k += 1;
+        black_box(out.decided.outbound.len());
+        out.rotors
+    }
+
+    /// One period of the flight; every 1000 a new set-point.
+    fn period(&mut self) -> Rotors {
+        if self.k.is_multiple_of(TICKS as u64) {
+            let out = (self.k / TICKS as u64).is_multiple_of(2);
+            let (e, t) = if out { (0.3, 1.0) } else { (0.0, 0.0) };
+            self.step(&[setpoint(e, t)])
+        } else {
+            self.step(&[])
+        }
+    }
+}
+
+/// The vehicle core against its pilot path alone, side by side (`it2`, `paper`).
+fn vehicle(c: &mut Criterion) {
+    let profile = Profile::builtin("paper").expect("built-in profile");
+    let mut g = c.benchmark_group("vehicle_paper");
+    let mut ep = Episode::new("it2", &profile);
+    g.bench_function("pilot_path", |b| {
+        b.iter(|| {
+            if ep.k == TICKS {
+                ep = Episode::new("it2", &profile);
+            }
+            black_box(ep.step())
+        })
+    });
+    let mut v = Vehicle::new(&profile);
+    g.bench_function("vehicle_core", |b| b.iter(|| black_box(v.period())));
+    g.finish();
+}
+
+criterion_group!(benches, steps, runs, vehicle);
 criterion_main!(benches);

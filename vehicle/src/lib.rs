@@ -14,7 +14,8 @@
 //! - [`eval`]: `evaluate`, `tune`, `montecarlo`. They have no ground station, so they fly
 //!   the core's pilot path alone ([`onboard::fly_period`]) on a set-point schedule, with
 //!   the same metrics accumulator as the vehicle's telemetry; the benches and the HIL
-//!   lockstep test do the same ([`onboard::scheduled`]). The controllers' unit tests
+//!   lockstep test do the same ([`onboard::scheduled`]); the fuzz harness and the
+//!   record-and-replay test drive the whole core. The controllers' unit tests
 //!   (`control::pid::test_loop`) drive a bare controller on the exact model instead: a test
 //!   of the law, with no sensors, estimator or pilot.
 //! - [`plant`]: the seam to what flies (in-process simulator or a HIL link).

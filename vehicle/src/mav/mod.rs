@@ -218,8 +218,9 @@ impl VehicleLink {
         &self.missions
     }
 
-    /// Effects decided since the last call, in order.
-    pub fn take_effects(&mut self) -> Vec<Effect> {
+    /// Effects decided since the last call, in order: the vehicle core applies them before
+    /// the call that decided them returns (crate-only: no driver pulls them).
+    pub(crate) fn take_effects(&mut self) -> Vec<Effect> {
         std::mem::take(&mut self.effects)
     }
 
