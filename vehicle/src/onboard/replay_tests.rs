@@ -14,13 +14,14 @@
 use super::*;
 use crate::link::core::LinkCore;
 use crate::link::{Endpoint, LinkConfig};
+use crate::mav::Identity;
 use crate::params::ParamStore;
 use crate::plant::{Plant, SimPlant};
 use crate::run::setup::profile_gains;
 use heli_protocol::angles::{Euler, quaternion_from_euler};
 use heli_protocol::dialect::*;
 use heli_protocol::param_id::encode_param_id;
-use heli_protocol::{Encoder, MavMessage};
+use heli_protocol::{Encoder, MavMessage, Outbound};
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 

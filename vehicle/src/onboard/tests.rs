@@ -3,9 +3,11 @@
 use super::*;
 use crate::control::registry::CONTROLLERS;
 use crate::link::InboundMessage;
+use crate::mav::Identity;
+use crate::params::ParamStore;
 use heli_protocol::dialect::*;
 use heli_protocol::param_id::encode_param_id;
-use heli_protocol::{MavHeader, MavMessage};
+use heli_protocol::{MavHeader, MavMessage, Outbound};
 
 fn core_with(gains: Gains) -> VehicleCore {
     let setup = Setup {
