@@ -198,9 +198,12 @@ impl Frame {
 }
 
 /// What a scan position holds.
+// Not boxed: a candidate is built and taken apart at once, and a box was one allocation per
+// frame on the receive path.
+#[allow(clippy::large_enum_variant)]
 enum Candidate {
     /// A frame of `len` bytes.
-    Frame(Box<Frame>, usize),
+    Frame(Frame, usize),
     /// A CRC-valid frame we must refuse as a whole (`len` bytes).
     Refused(FrameError),
     /// Not a frame: skip one byte. The error describes a run starting here.
@@ -213,14 +216,15 @@ pub fn parse_datagram(datagram: &[u8]) -> Vec<Result<Frame, FrameError>> {
     let mut run: Option<FrameError> = None;
     let mut scan = Scan {
         buf: datagram,
-        checked: vec![None; datagram.len()],
+        // Allocated on first use: only the look-ahead for unknown ids needs it.
+        checked: Vec::new(),
     };
     let mut pos = 0;
     while pos < datagram.len() {
         match scan.candidate_at(pos, true) {
             Candidate::Frame(frame, len) => {
                 flush_run(&mut out, &mut run, pos);
-                out.push(Ok(*frame));
+                out.push(Ok(frame));
                 pos += len;
             }
             Candidate::Refused(err) => {
@@ -276,6 +280,9 @@ impl Scan<'_> {
     fn checked_frame_at(&mut self, p: usize) -> bool {
         if !matches!(self.buf[p], STX_V1 | STX_V2) {
             return false;
+        }
+        if self.checked.is_empty() {
+            self.checked = vec![None; self.buf.len()];
         }
         if let Some(known) = self.checked[p] {
             return known;
@@ -380,7 +387,7 @@ impl Scan<'_> {
             Err(DecodeError::UnknownMessage { id: msg_id })
         };
         Candidate::Frame(
-            Box::new(Frame {
+            Frame {
                 version,
                 header,
                 msg_id,
@@ -388,7 +395,7 @@ impl Scan<'_> {
                 raw: rest[..total].to_vec(),
                 signed,
                 crc_checked: known,
-            }),
+            },
             total,
         )
     }

@@ -1,9 +1,10 @@
 //! Speed of the vehicle's MAVLink path (docs/performance.md, "Vehicle I/O and pacing"): a
 //! fixed set of real frames (ATTITUDE, HEARTBEAT, COMMAND_LONG, SET_ATTITUDE_TARGET,
 //! PARAM_SET, unsigned and signed) through the link's own receive path
-//! (`LinkCore::on_datagram`: framing, signing rule, peer table, addressing, decode), and the
-//! outbound telemetry (ATTITUDE, HEARTBEAT) through `LinkCore::plan_send` (encode, sign, tlog
-//! record) — no sockets, so this is the CPU cost per frame.
+//! (`LinkCore::receive_into` with one reused `Received`, as the driver calls it: framing,
+//! signing rule, peer table, addressing, decode), and the outbound telemetry (ATTITUDE,
+//! HEARTBEAT) through `LinkCore::plan_send` (encode, sign) — no sockets, so this is the CPU cost
+//! per frame. The `_logging` variants have a `.tlog` open, so the core also builds the records.
 //!
 //! The same bytes are written to `target/mavlink-bench-frames.txt` (hex, one frame a line) so
 //! `scripts/bench-pymavlink.py` times pymavlink's `parse_buffer` / `pack` on exactly them.
@@ -24,7 +25,7 @@ use heli_protocol::dialect::{
     SET_ATTITUDE_TARGET_DATA,
 };
 use heli_protocol::{Encoder, Outbound, SigningKey};
-use heli_vehicle::link::core::LinkCore;
+use heli_vehicle::link::core::{LinkCore, Received};
 use heli_vehicle::link::{Destination, Endpoint, LinkConfig};
 
 /// Wall clock handed to the link (µs since the Unix epoch); signed frames are stamped near it.
@@ -128,14 +129,23 @@ fn outbound_messages() -> Vec<Outbound> {
     ]
 }
 
-/// Feed every frame to a fresh core and return how many became messages.
+/// A config with a `.tlog` open (the core builds the records; the bench writes no file).
+fn logging(mut cfg: LinkConfig) -> LinkConfig {
+    cfg.tlog = Some(PathBuf::from("bench.tlog"));
+    cfg
+}
+
+/// Feed every frame to a fresh core and return how many became messages, reusing one
+/// `Received` as the link's driver does.
 fn receive_all(core: &mut LinkCore, frames: &[Vec<u8>], now: Instant) -> usize {
+    let mut r = Received::default();
     frames
         .iter()
         .map(|f| {
-            core.on_datagram(0, gcs(), black_box(f), now, UNIX_US + 1_000)
-                .inbound
-                .len()
+            core.receive_into(0, gcs(), black_box(f), now, UNIX_US + 1_000, &mut r);
+            let n = r.inbound.len();
+            r.clear();
+            n
         })
         .sum()
 }
@@ -183,6 +193,14 @@ fn bench(c: &mut Criterion) {
             BatchSize::SmallInput,
         );
     });
+    // The same with a `.tlog` open: one record built per frame.
+    g.bench_function("receive_unsigned_5_frames_logging", |b| {
+        b.iter_batched_ref(
+            || LinkCore::new(&logging(config(None))),
+            |core| receive_all(core, &unsigned, now),
+            BatchSize::SmallInput,
+        );
+    });
     // Framing + CRC + decode alone, to see what the rest of the receive pipeline costs.
     g.bench_function("parse_datagram_unsigned_5_frames", |b| {
         b.iter(|| {
@@ -204,11 +222,12 @@ fn bench(c: &mut Criterion) {
 
     let out = outbound_messages();
     g.throughput(Throughput::Elements(out.len() as u64));
-    for (name, k) in [
-        ("send_unsigned_2_frames", None),
-        ("send_signed_2_frames", key),
+    for (name, cfg) in [
+        ("send_unsigned_2_frames", config(None)),
+        ("send_signed_2_frames", config(key)),
+        ("send_unsigned_2_frames_logging", logging(config(None))),
     ] {
-        let mut core = LinkCore::new(&config(k));
+        let mut core = LinkCore::new(&cfg);
         let mut t = UNIX_US;
         g.bench_function(name, |b| {
             b.iter(|| {

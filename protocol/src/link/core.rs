@@ -36,6 +36,14 @@ pub struct Received {
     pub tlog: Vec<Vec<u8>>,
 }
 
+impl Received {
+    /// Empty it, keeping its buffers.
+    pub fn clear(&mut self) {
+        self.inbound.clear();
+        self.tlog.clear();
+    }
+}
+
 /// One datagram to put on the wire.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Datagram {
@@ -119,6 +127,8 @@ pub struct LinkCore {
     /// Whether `.tlog` records are wanted (a log is open); without one none are built.
     logging: bool,
     refused: Vec<Refused>,
+    /// Scratch list of a send's destinations.
+    send_ids: Vec<PeerId>,
 }
 
 impl LinkCore {
@@ -153,6 +163,7 @@ impl LinkCore {
             role: cfg.role,
             logging: cfg.tlog.is_some(),
             refused: Vec::new(),
+            send_ids: Vec::new(),
         };
         core.set_signing(cfg.signing.clone());
         core
@@ -204,15 +215,29 @@ impl LinkCore {
         now: Instant,
         unix_time_us: u64,
     ) -> Received {
-        self.stats.datagrams += 1;
         let mut out = Received::default();
+        self.receive_into(endpoint, from, datagram, now, unix_time_us, &mut out);
+        out
+    }
+
+    /// [`LinkCore::on_datagram`] appending to `out`, so a driver reuses one [`Received`]'s
+    /// buffers for every datagram (take what it needs, then [`Received::clear`]).
+    pub fn receive_into(
+        &mut self,
+        endpoint: usize,
+        from: SocketAddr,
+        datagram: &[u8],
+        now: Instant,
+        unix_time_us: u64,
+        out: &mut Received,
+    ) {
+        self.stats.datagrams += 1;
         for parsed in parse_datagram(datagram) {
             match parsed {
-                Ok(frame) => self.on_frame(endpoint, from, frame, now, unix_time_us, &mut out),
+                Ok(frame) => self.on_frame(endpoint, from, frame, now, unix_time_us, out),
                 Err(_) => self.stats.dropped_garbage += 1,
             }
         }
-        out
     }
 
     fn on_frame(
@@ -271,8 +296,9 @@ impl LinkCore {
                 }
             },
         };
+        let header = frame.header;
         let message = match self.role {
-            Role::Vehicle => match self.for_the_vehicle(frame.msg_id, &frame) {
+            Role::Vehicle => match self.for_the_vehicle(frame) {
                 Some(m) => m,
                 None => return,
             },
@@ -286,7 +312,7 @@ impl LinkCore {
         self.stats.received += 1;
         out.inbound.push(Inbound {
             peer,
-            header: frame.header,
+            header,
             message,
             signed: authenticated,
         });
@@ -295,7 +321,7 @@ impl LinkCore {
     /// The vehicle's filters on an admitted frame: our own frames echoed back and frames for
     /// other systems or components are dropped; frames the dialect cannot decode are repaired
     /// where they still deserve an answer, else dropped. `None` = dropped (and counted).
-    fn for_the_vehicle(&mut self, msg_id: u32, frame: &Frame) -> Option<InboundMessage> {
+    fn for_the_vehicle(&mut self, frame: Frame) -> Option<InboundMessage> {
         if frame.header.system_id == u32::from(self.system_id)
             && frame.header.component_id == self.component_id
         {
@@ -303,18 +329,18 @@ impl LinkCore {
             self.stats.dropped_other_target += 1;
             return None;
         }
-        let (message, target) = match &frame.message {
-            Ok(m) => (
-                InboundMessage::Known(m.clone()),
-                (m.target_system_id(), m.target_component_id()),
-            ),
+        let (message, target) = match frame.message {
+            Ok(m) => {
+                let target = (m.target_system_id(), m.target_component_id());
+                (InboundMessage::Known(m), target)
+            }
             // A payload of impossible length is not that message at all: never executed,
             // never answered.
             Err(DecodeError::BadLength { .. }) => {
                 self.stats.dropped_undecodable += 1;
                 return None;
             }
-            Err(_) => match repair(msg_id, frame) {
+            Err(_) => match repair(frame.msg_id, &frame) {
                 Some(repaired) => repaired,
                 None => {
                     self.stats.dropped_undecodable += 1;
@@ -339,29 +365,34 @@ impl LinkCore {
     /// that destination's next sequence number.
     pub fn plan_send(&mut self, dest: Destination, out: &Outbound, unix_time_us: u64) -> Planned {
         let signing = self.key.is_some();
-        let ids: Vec<PeerId> = match &dest {
-            Destination::All => self.peers.allowed(signing).map(|p| p.id).collect(),
-            Destination::AllExcept(except) => self
-                .peers
-                .allowed(signing)
-                .map(|p| p.id)
-                .filter(|id| !except.contains(id))
-                .collect(),
-            Destination::Peer(id) => self
-                .peers
-                .get(*id)
-                .filter(|p| !signing || p.authenticated)
-                .map(|p| vec![p.id])
-                .unwrap_or_default(),
-        };
-        if ids.is_empty() {
-            if matches!(dest, Destination::Peer(_)) {
-                self.stats.dropped_no_peer += 1;
+        // One id list reused across sends (telemetry goes out every tick).
+        let mut ids = std::mem::take(&mut self.send_ids);
+        ids.clear();
+        let peers = &self.peers;
+        let allowed = || peers.allowed(signing).map(|p| p.id);
+        match &dest {
+            Destination::All => ids.extend(allowed()),
+            Destination::AllExcept(except) => {
+                ids.extend(allowed().filter(|id| !except.contains(id)))
             }
-            return Planned::default();
+            Destination::Peer(id) => ids.extend(
+                peers
+                    .get(*id)
+                    .filter(|p| !signing || p.authenticated)
+                    .map(|p| p.id),
+            ),
+        };
+        if ids.is_empty() && matches!(dest, Destination::Peer(_)) {
+            self.stats.dropped_no_peer += 1;
         }
+        let planned = self.plan_to(&ids, out, unix_time_us);
+        self.send_ids = ids;
+        planned
+    }
+
+    fn plan_to(&mut self, ids: &[PeerId], out: &Outbound, unix_time_us: u64) -> Planned {
         let mut planned = Planned::default();
-        for id in ids {
+        for &id in ids {
             let (Some(peer), Some(seq)) = (self.peers.get(id).copied(), self.peers.next_seq(id))
             else {
                 continue;

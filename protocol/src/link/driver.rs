@@ -19,7 +19,7 @@ use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
-use super::core::LinkCore;
+use super::core::{LinkCore, Received};
 use super::overflow;
 use super::tlog_file::TlogFile;
 use super::{Destination, Inbound, LinkConfig, LinkStats, PeerId, Refused};
@@ -47,7 +47,7 @@ fn now() -> Instant {
 }
 
 #[derive(Debug)]
-struct Received {
+struct Arrived {
     endpoint: usize,
     from: SocketAddr,
     bytes: Vec<u8>,
@@ -62,10 +62,12 @@ pub struct Link {
     core: LinkCore,
     sockets: Vec<Arc<UdpSocket>>,
     local_addrs: Vec<SocketAddr>,
-    rx: mpsc::Receiver<Received>,
+    rx: mpsc::Receiver<Arrived>,
     readers: Vec<JoinHandle<()>>,
     pending: VecDeque<Inbound>,
     tlog: Option<TlogFile>,
+    /// Reused for every datagram (its buffers keep their capacity).
+    scratch: Received,
     /// Each socket's latest kernel drop counter (datagrams its full receive buffer lost).
     kernel_drops: Vec<u32>,
 }
@@ -78,7 +80,7 @@ impl Drop for Link {
     }
 }
 
-async fn reader(endpoint: usize, socket: Arc<UdpSocket>, tx: mpsc::Sender<Received>) {
+async fn reader(endpoint: usize, socket: Arc<UdpSocket>, tx: mpsc::Sender<Arrived>) {
     let mut buf = vec![0u8; MAX_DATAGRAM];
     let mut control = overflow::control_buffer();
     loop {
@@ -89,7 +91,7 @@ async fn reader(endpoint: usize, socket: Arc<UdpSocket>, tx: mpsc::Sender<Receiv
             .await;
         match got {
             Ok((n, from, kernel_drops)) => {
-                let d = Received {
+                let d = Arrived {
                     endpoint,
                     from,
                     bytes: buf[..n].to_vec(),
@@ -152,6 +154,7 @@ impl Link {
             pending: VecDeque::new(),
             tlog,
             kernel_drops: vec![0; cfg.endpoints.len()],
+            scratch: Received::default(),
         })
     }
 
@@ -161,21 +164,22 @@ impl Link {
         &self.local_addrs
     }
 
-    fn absorb(&mut self, d: Received) {
+    fn absorb(&mut self, d: Arrived) {
         if let (Some(n), Some(last)) = (d.kernel_drops, self.kernel_drops.get_mut(d.endpoint)) {
             *last = n;
         }
         let now = now();
         self.core.expire(now);
-        let r = self
-            .core
-            .on_datagram(d.endpoint, d.from, &d.bytes, now, unix_time_us());
+        let r = &mut self.scratch;
+        self.core
+            .receive_into(d.endpoint, d.from, &d.bytes, now, unix_time_us(), r);
         if let Some(t) = &mut self.tlog {
             for rec in &r.tlog {
                 t.write(rec);
             }
         }
-        self.pending.extend(r.inbound);
+        self.pending.extend(r.inbound.drain(..));
+        r.clear();
     }
 
     /// The next message for the state machine. Cancel-safe.
