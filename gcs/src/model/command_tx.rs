@@ -5,7 +5,7 @@
 use heli_protocol::MavMessage;
 use heli_protocol::dialect::{COMMAND_LONG_DATA, MavCmd, MavResult};
 
-use super::tx::{Due, Peer, Retrier, Retry, Step, Success, Transaction, TxError};
+use super::tx::{Exchange, Out, Peer, Retrier, Retry, Retrying, Step, Success, TxError};
 
 /// A command being sent.
 #[derive(Debug)]
@@ -14,21 +14,24 @@ pub struct CommandTx {
     what: String,
     command: MavCmd,
     params: [f32; 7],
-    retry: Retry,
-    retrier: Option<Retrier>,
 }
 
 impl CommandTx {
     /// `command` with `params` to `peer`, described as `what` in messages.
-    pub fn new(peer: Peer, what: String, command: MavCmd, params: [f32; 7], retry: Retry) -> Self {
-        CommandTx {
+    pub fn new(
+        peer: Peer,
+        what: String,
+        command: MavCmd,
+        params: [f32; 7],
+        retry: Retry,
+    ) -> Retrying<Self> {
+        let tx = CommandTx {
             peer,
             what,
             command,
             params,
-            retry,
-            retrier: None,
-        }
+        };
+        Retrying::new(tx, retry)
     }
 
     fn message(&self, confirmation: u8) -> MavMessage {
@@ -55,17 +58,25 @@ pub fn result_name(r: MavResult) -> String {
     s.strip_prefix("MAV_RESULT_").unwrap_or(&s).to_string()
 }
 
-impl Transaction for CommandTx {
+impl Exchange for CommandTx {
     fn what(&self) -> String {
         self.what.clone()
     }
 
-    fn start(&mut self, now: f64, out: &mut Vec<MavMessage>) {
-        self.retrier = Some(Retrier::new(self.retry, now));
+    fn sysid(&self) -> u8 {
+        self.peer.system
+    }
+
+    fn first(&mut self, out: &mut Out) {
         out.push(self.message(0));
     }
 
-    fn on_message(&mut self, msg: &MavMessage, now: f64, _out: &mut Vec<MavMessage>) -> Step {
+    fn resend(&mut self, send: u32, out: &mut Out) {
+        // Each retry bumps confirmation so the vehicle can tell it from a new command.
+        out.push(self.message(u8::try_from(send - 1).unwrap_or(u8::MAX)));
+    }
+
+    fn on_message(&mut self, msg: &MavMessage, now: f64, rt: &mut Retrier, _: &mut Out) -> Step {
         let MavMessage::COMMAND_ACK(ack) = msg else {
             return None;
         };
@@ -76,9 +87,7 @@ impl Transaction for CommandTx {
             MavResult::MAV_RESULT_ACCEPTED => Some(Ok(Success::Done)),
             MavResult::MAV_RESULT_IN_PROGRESS => {
                 // The vehicle is working on it: wait a full interval again, do not resend.
-                if let Some(r) = &mut self.retrier {
-                    r.progress(now);
-                }
+                rt.progress(now);
                 None
             }
             other => Some(Err(TxError::Refused {
@@ -89,28 +98,15 @@ impl Transaction for CommandTx {
             })),
         }
     }
-
-    fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
-        let r = self.retrier.as_mut()?;
-        match r.due(now) {
-            Due::Wait => None,
-            Due::Resend => {
-                // Each retry bumps confirmation so the vehicle can tell it from a new command.
-                let n = u8::try_from(r.sends() - 1).unwrap_or(u8::MAX);
-                out.push(self.message(n));
-                None
-            }
-            Due::GiveUp => Some(Err(r.timeout(self.what.clone(), self.peer.system, now))),
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::tx::Transaction;
     use heli_protocol::dialect::COMMAND_ACK_DATA;
 
-    fn tx() -> CommandTx {
+    fn tx() -> Retrying<CommandTx> {
         CommandTx::new(
             Peer {
                 system: 3,

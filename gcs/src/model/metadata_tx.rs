@@ -15,7 +15,7 @@ use heli_protocol::ftp::{FtpMessage, MAX_DATA, NakError, Opcode, crc32};
 use heli_protocol::mavlink::MessageData;
 use heli_protocol::metadata::{GeneralMetadata, ParameterMetadata, mftp_path};
 
-use super::tx::{Due, Peer, Retrier, Retry, Step, Success, Transaction, TxError};
+use super::tx::{Exchange, Out, Peer, Retrier, Retry, Retrying, Step, Success, TxError};
 
 /// Largest metadata file accepted, bytes.
 pub const MAX_FILE: usize = 1 << 20;
@@ -48,26 +48,26 @@ enum Stage {
 #[derive(Debug)]
 pub struct MetadataTx {
     peer: Peer,
-    retry: Retry,
-    retrier: Option<Retrier>,
     stage: Stage,
     seq: u16,
     session: u8,
     pending: Option<MavMessage>,
+    /// A new request went out since the last message: the attempts count afresh.
+    progressed: bool,
 }
 
 impl MetadataTx {
     /// Fetch the parameter metadata of `peer`; `retry` bounds each request.
-    pub fn new(peer: Peer, retry: Retry) -> Self {
-        MetadataTx {
+    pub fn new(peer: Peer, retry: Retry) -> Retrying<Self> {
+        let tx = MetadataTx {
             peer,
-            retry,
-            retrier: None,
             stage: Stage::Locate,
             seq: 0,
             session: SESSION,
             pending: None,
-        }
+            progressed: false,
+        };
+        Retrying::new(tx, retry)
     }
 
     fn refused(&self, result: String) -> TxError {
@@ -79,10 +79,10 @@ impl MetadataTx {
         }
     }
 
-    fn send(&mut self, msg: MavMessage, now: f64, out: &mut Vec<MavMessage>) {
+    fn send(&mut self, msg: MavMessage, _now: f64, out: &mut Vec<MavMessage>) {
         out.push(msg.clone());
         self.pending = Some(msg);
-        self.retrier = Some(Retrier::new(self.retry, now));
+        self.progressed = true;
     }
 
     fn ftp(&mut self, opcode: Opcode, offset: u32, data: Vec<u8>, size: Option<u8>) -> MavMessage {
@@ -230,7 +230,7 @@ impl MetadataTx {
     }
 }
 
-impl Transaction for MetadataTx {
+impl Exchange for MetadataTx {
     fn what(&self) -> String {
         "parameter metadata".into()
     }
@@ -239,7 +239,11 @@ impl Transaction for MetadataTx {
         Some(KIND)
     }
 
-    fn start(&mut self, now: f64, out: &mut Vec<MavMessage>) {
+    fn sysid(&self) -> u8 {
+        self.peer.system
+    }
+
+    fn first(&mut self, out: &mut Out) {
         let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1: COMPONENT_METADATA as f32,
             param2: 0.0,
@@ -253,10 +257,25 @@ impl Transaction for MetadataTx {
             target_component: self.peer.component,
             confirmation: 0,
         });
-        self.send(msg, now, out);
+        self.send(msg, 0.0, out);
+        self.progressed = false;
     }
 
-    fn on_message(&mut self, msg: &MavMessage, now: f64, out: &mut Vec<MavMessage>) -> Step {
+    fn on_message(&mut self, msg: &MavMessage, now: f64, rt: &mut Retrier, out: &mut Out) -> Step {
+        let step = self.answer(msg, now, out);
+        if std::mem::take(&mut self.progressed) {
+            rt.progress(now);
+        }
+        step
+    }
+
+    fn resend(&mut self, _send: u32, out: &mut Out) {
+        out.extend(self.pending.clone());
+    }
+}
+
+impl MetadataTx {
+    fn answer(&mut self, msg: &MavMessage, now: f64, out: &mut Vec<MavMessage>) -> Step {
         match msg {
             MavMessage::COMMAND_ACK(a)
                 if a.command == MavCmd::MAV_CMD_REQUEST_MESSAGE
@@ -285,22 +304,6 @@ impl Transaction for MetadataTx {
                 Err(_) => None,
             },
             _ => None,
-        }
-    }
-
-    fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
-        let what = self.what();
-        let r = self.retrier.as_mut()?;
-        match r.due(now) {
-            Due::Wait => None,
-            Due::Resend => {
-                out.extend(self.pending.clone());
-                None
-            }
-            Due::GiveUp => {
-                let e = r.timeout(what, self.peer.system, now);
-                Some(Err(e))
-            }
         }
     }
 }
@@ -395,6 +398,7 @@ impl FakeVehicle {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::tx::Transaction;
     use heli_protocol::dialect::COMMAND_ACK_DATA;
 
     const PEER: Peer = Peer {
@@ -408,7 +412,7 @@ mod tests {
     const PARAMS: &str = r#"{"version":1,"parameters":[{"name":"REF_WN","type":"Float","shortDesc":"omega_n","units":"rad/s","min":0.1,"max":50}]}"#;
 
     /// Run `tx` against `v`, dropping every `drop_every`-th message it sends (0: none).
-    fn run(tx: &mut MetadataTx, v: &mut FakeVehicle, drop_every: usize) -> Step {
+    fn run(tx: &mut Retrying<MetadataTx>, v: &mut FakeVehicle, drop_every: usize) -> Step {
         let mut out = Vec::new();
         tx.start(0.0, &mut out);
         let mut now = 0.0;

@@ -18,7 +18,7 @@ use heli_protocol::dialect::{
     MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA, MavMissionResult, MavMissionType,
 };
 
-use super::tx::{Due, Peer, Retrier, Retry, Step, Success, Transaction, TxError};
+use super::tx::{Exchange, Out, Peer, Retrier, Retry, Retrying, Step, Success, TxError};
 
 const MISSION: MavMissionType = MavMissionType::MAV_MISSION_TYPE_MISSION;
 const KIND: &str = "mission transfer";
@@ -46,13 +46,11 @@ pub struct MissionUploadTx {
     peer: Peer,
     items: Vec<MISSION_ITEM_INT_DATA>,
     asked: bool,
-    retry: Retry,
-    retrier: Option<Retrier>,
 }
 
 impl MissionUploadTx {
     /// Upload `items` (their seq and target fields are set here) to `peer`.
-    pub fn new(peer: Peer, items: Vec<MISSION_ITEM_INT_DATA>, retry: Retry) -> Self {
+    pub fn new(peer: Peer, items: Vec<MISSION_ITEM_INT_DATA>, retry: Retry) -> Retrying<Self> {
         let items = items
             .into_iter()
             .enumerate()
@@ -64,13 +62,12 @@ impl MissionUploadTx {
                 it
             })
             .collect();
-        MissionUploadTx {
+        let tx = MissionUploadTx {
             peer,
             items,
             asked: false,
-            retry,
-            retrier: None,
-        }
+        };
+        Retrying::new(tx, retry)
     }
 
     fn count(&self) -> MavMessage {
@@ -83,7 +80,14 @@ impl MissionUploadTx {
         })
     }
 
-    fn answer(&mut self, seq: u16, legacy: bool, now: f64, out: &mut Vec<MavMessage>) -> Step {
+    fn answer(
+        &mut self,
+        seq: u16,
+        legacy: bool,
+        now: f64,
+        rt: &mut Retrier,
+        out: &mut Vec<MavMessage>,
+    ) -> Step {
         let Some(item) = self.items.get(usize::from(seq)) else {
             return Some(Err(TxError::Refused {
                 what: self.what(),
@@ -98,14 +102,12 @@ impl MissionUploadTx {
             MavMessage::MISSION_ITEM_INT(item.clone())
         });
         self.asked = true;
-        if let Some(r) = &mut self.retrier {
-            r.progress(now);
-        }
+        rt.progress(now);
         None
     }
 }
 
-impl Transaction for MissionUploadTx {
+impl Exchange for MissionUploadTx {
     fn what(&self) -> String {
         format!("mission upload ({} items)", self.items.len())
     }
@@ -114,18 +116,21 @@ impl Transaction for MissionUploadTx {
         Some(KIND)
     }
 
-    fn start(&mut self, now: f64, out: &mut Vec<MavMessage>) {
-        self.retrier = Some(Retrier::new(self.retry, now));
+    fn sysid(&self) -> u8 {
+        self.peer.system
+    }
+
+    fn first(&mut self, out: &mut Out) {
         out.push(self.count());
     }
 
-    fn on_message(&mut self, msg: &MavMessage, now: f64, out: &mut Vec<MavMessage>) -> Step {
+    fn on_message(&mut self, msg: &MavMessage, now: f64, rt: &mut Retrier, out: &mut Out) -> Step {
         match msg {
             MavMessage::MISSION_REQUEST_INT(r) if r.mission_type == MISSION => {
-                self.answer(r.seq, false, now, out)
+                self.answer(r.seq, false, now, rt, out)
             }
             MavMessage::MISSION_REQUEST(r) if r.mission_type == MISSION => {
-                self.answer(r.seq, true, now, out)
+                self.answer(r.seq, true, now, rt, out)
             }
             MavMessage::MISSION_ACK(a) if a.mission_type == MISSION => match a.mavtype {
                 MavMissionResult::MAV_MISSION_ACCEPTED => Some(Ok(Success::Done)),
@@ -135,20 +140,11 @@ impl Transaction for MissionUploadTx {
         }
     }
 
-    fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
-        let what = self.what();
-        let r = self.retrier.as_mut()?;
-        match r.due(now) {
-            Due::Wait => None,
-            Due::Resend => {
-                // Before the first request our COUNT may have been lost; after it, the
-                // vehicle re-asks for anything it misses.
-                if !self.asked {
-                    out.push(self.count());
-                }
-                None
-            }
-            Due::GiveUp => Some(Err(r.timeout(what, self.peer.system, now))),
+    fn resend(&mut self, _send: u32, out: &mut Out) {
+        // Before the first request our COUNT may have been lost; after it, the
+        // vehicle re-asks for anything it misses.
+        if !self.asked {
+            out.push(self.count());
         }
     }
 }
@@ -159,20 +155,17 @@ pub struct MissionDownloadTx {
     peer: Peer,
     count: Option<u16>,
     items: Vec<MISSION_ITEM_INT_DATA>,
-    retry: Retry,
-    retrier: Option<Retrier>,
 }
 
 impl MissionDownloadTx {
     /// Download the mission of `peer`.
-    pub fn new(peer: Peer, retry: Retry) -> Self {
-        MissionDownloadTx {
+    pub fn new(peer: Peer, retry: Retry) -> Retrying<Self> {
+        let tx = MissionDownloadTx {
             peer,
             count: None,
             items: Vec::new(),
-            retry,
-            retrier: None,
-        }
+        };
+        Retrying::new(tx, retry)
     }
 
     fn list(&self) -> MavMessage {
@@ -202,10 +195,8 @@ impl MissionDownloadTx {
         })
     }
 
-    fn next_or_done(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
-        if let Some(r) = &mut self.retrier {
-            r.progress(now);
-        }
+    fn next_or_done(&mut self, now: f64, rt: &mut Retrier, out: &mut Vec<MavMessage>) -> Step {
+        rt.progress(now);
         let n = self.count?;
         let next = self.items.len() as u16;
         if next >= n {
@@ -216,17 +207,23 @@ impl MissionDownloadTx {
         None
     }
 
-    fn item(&mut self, item: MISSION_ITEM_INT_DATA, now: f64, out: &mut Vec<MavMessage>) -> Step {
+    fn item(
+        &mut self,
+        item: MISSION_ITEM_INT_DATA,
+        now: f64,
+        rt: &mut Retrier,
+        out: &mut Vec<MavMessage>,
+    ) -> Step {
         // Only the item asked for counts; duplicates of earlier ones are answers to retries.
         if self.count.is_none() || item.seq != self.items.len() as u16 {
             return None;
         }
         self.items.push(item);
-        self.next_or_done(now, out)
+        self.next_or_done(now, rt, out)
     }
 }
 
-impl Transaction for MissionDownloadTx {
+impl Exchange for MissionDownloadTx {
     fn what(&self) -> String {
         "mission download".into()
     }
@@ -235,22 +232,25 @@ impl Transaction for MissionDownloadTx {
         Some(KIND)
     }
 
-    fn start(&mut self, now: f64, out: &mut Vec<MavMessage>) {
-        self.retrier = Some(Retrier::new(self.retry, now));
+    fn sysid(&self) -> u8 {
+        self.peer.system
+    }
+
+    fn first(&mut self, out: &mut Out) {
         out.push(self.list());
     }
 
-    fn on_message(&mut self, msg: &MavMessage, now: f64, out: &mut Vec<MavMessage>) -> Step {
+    fn on_message(&mut self, msg: &MavMessage, now: f64, rt: &mut Retrier, out: &mut Out) -> Step {
         match msg {
             MavMessage::MISSION_COUNT(c) if c.mission_type == MISSION && self.count.is_none() => {
                 self.count = Some(c.count);
-                self.next_or_done(now, out)
+                self.next_or_done(now, rt, out)
             }
             MavMessage::MISSION_ITEM_INT(i) if i.mission_type == MISSION => {
-                self.item(i.clone(), now, out)
+                self.item(i.clone(), now, rt, out)
             }
             MavMessage::MISSION_ITEM(i) if i.mission_type == MISSION => {
-                self.item(from_legacy(i), now, out)
+                self.item(from_legacy(i), now, rt, out)
             }
             MavMessage::MISSION_ACK(a)
                 if a.mission_type == MISSION
@@ -262,21 +262,12 @@ impl Transaction for MissionDownloadTx {
         }
     }
 
-    fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
-        let what = self.what();
-        let r = self.retrier.as_mut()?;
-        match r.due(now) {
-            Due::Wait => None,
-            Due::Resend => {
-                let again = match self.count {
-                    None => self.list(),
-                    Some(_) => self.request(self.items.len() as u16),
-                };
-                out.push(again);
-                None
-            }
-            Due::GiveUp => Some(Err(r.timeout(what, self.peer.system, now))),
-        }
+    fn resend(&mut self, _send: u32, out: &mut Out) {
+        let again = match self.count {
+            None => self.list(),
+            Some(_) => self.request(self.items.len() as u16),
+        };
+        out.push(again);
     }
 }
 
@@ -284,18 +275,12 @@ impl Transaction for MissionDownloadTx {
 #[derive(Debug)]
 pub struct MissionClearTx {
     peer: Peer,
-    retry: Retry,
-    retrier: Option<Retrier>,
 }
 
 impl MissionClearTx {
     /// Clear the mission of `peer`.
-    pub fn new(peer: Peer, retry: Retry) -> Self {
-        MissionClearTx {
-            peer,
-            retry,
-            retrier: None,
-        }
+    pub fn new(peer: Peer, retry: Retry) -> Retrying<Self> {
+        Retrying::new(MissionClearTx { peer }, retry)
     }
 
     fn message(&self) -> MavMessage {
@@ -307,7 +292,7 @@ impl MissionClearTx {
     }
 }
 
-impl Transaction for MissionClearTx {
+impl Exchange for MissionClearTx {
     fn what(&self) -> String {
         "mission clear".into()
     }
@@ -316,31 +301,21 @@ impl Transaction for MissionClearTx {
         Some(KIND)
     }
 
-    fn start(&mut self, now: f64, out: &mut Vec<MavMessage>) {
-        self.retrier = Some(Retrier::new(self.retry, now));
+    fn sysid(&self) -> u8 {
+        self.peer.system
+    }
+
+    fn first(&mut self, out: &mut Out) {
         out.push(self.message());
     }
 
-    fn on_message(&mut self, msg: &MavMessage, _now: f64, _out: &mut Vec<MavMessage>) -> Step {
+    fn on_message(&mut self, msg: &MavMessage, _: f64, _: &mut Retrier, _: &mut Out) -> Step {
         match msg {
             MavMessage::MISSION_ACK(a) if a.mission_type == MISSION => match a.mavtype {
                 MavMissionResult::MAV_MISSION_ACCEPTED => Some(Ok(Success::Done)),
                 other => Some(Err(refused(&self.what(), self.peer, other))),
             },
             _ => None,
-        }
-    }
-
-    fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
-        let what = self.what();
-        let r = self.retrier.as_mut()?;
-        match r.due(now) {
-            Due::Wait => None,
-            Due::Resend => {
-                out.push(self.message());
-                None
-            }
-            Due::GiveUp => Some(Err(r.timeout(what, self.peer.system, now))),
         }
     }
 }

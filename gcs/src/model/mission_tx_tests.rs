@@ -3,6 +3,7 @@
 #![allow(deprecated)]
 
 use super::*;
+use crate::model::tx::Transaction;
 use heli_protocol::MavFrameEnum;
 use heli_protocol::dialect::{MISSION_REQUEST_DATA, MavCmd};
 

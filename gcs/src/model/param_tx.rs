@@ -10,7 +10,7 @@ use heli_protocol::mavlink::types::CharArray;
 use heli_protocol::param_id::{ParamIdError, encode_param_id};
 
 use super::params::ParamTable;
-use super::tx::{Due, Peer, Retrier, Retry, Step, Success, Transaction, TxError};
+use super::tx::{Exchange, Out, Peer, Retrier, Retry, Retrying, Step, Success, TxError};
 
 /// The 16-byte parameter-name field.
 type CharArray16 = CharArray<16>;
@@ -25,21 +25,23 @@ pub struct ParamSetTx {
     name: String,
     id: CharArray16,
     value: f32,
-    retry: Retry,
-    retrier: Option<Retrier>,
 }
 
 impl ParamSetTx {
     /// Set `name` to `value` on `peer`. A name MAVLink cannot carry is refused here.
-    pub fn new(peer: Peer, name: &str, value: f32, retry: Retry) -> Result<Self, ParamIdError> {
-        Ok(ParamSetTx {
+    pub fn new(
+        peer: Peer,
+        name: &str,
+        value: f32,
+        retry: Retry,
+    ) -> Result<Retrying<Self>, ParamIdError> {
+        let tx = ParamSetTx {
             peer,
             name: name.to_string(),
             id: encode_param_id(name)?,
             value,
-            retry,
-            retrier: None,
-        })
+        };
+        Ok(Retrying::new(tx, retry))
     }
 
     fn message(&self) -> MavMessage {
@@ -61,17 +63,20 @@ fn names_match(m: &MavMessage, id: &CharArray16) -> Option<f32> {
     }
 }
 
-impl Transaction for ParamSetTx {
+impl Exchange for ParamSetTx {
     fn what(&self) -> String {
         format!("PARAM_SET {}={}", self.name, self.value)
     }
 
-    fn start(&mut self, now: f64, out: &mut Vec<MavMessage>) {
-        self.retrier = Some(Retrier::new(self.retry, now));
+    fn sysid(&self) -> u8 {
+        self.peer.system
+    }
+
+    fn first(&mut self, out: &mut Out) {
         out.push(self.message());
     }
 
-    fn on_message(&mut self, msg: &MavMessage, _now: f64, _out: &mut Vec<MavMessage>) -> Step {
+    fn on_message(&mut self, msg: &MavMessage, _: f64, _: &mut Retrier, _: &mut Out) -> Step {
         let got = names_match(msg, &self.id)?;
         // Same f32 bits (or both zero) means the vehicle took it; anything else is the
         // unchanged value it echoes on refusal.
@@ -89,19 +94,6 @@ impl Transaction for ParamSetTx {
             }))
         }
     }
-
-    fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
-        let what = self.what();
-        let r = self.retrier.as_mut()?;
-        match r.due(now) {
-            Due::Wait => None,
-            Due::Resend => {
-                out.push(self.message());
-                None
-            }
-            Due::GiveUp => Some(Err(r.timeout(what, self.peer.system, now))),
-        }
-    }
 }
 
 /// PARAM_REQUEST_READ of one value by name.
@@ -110,20 +102,17 @@ pub struct ParamGetTx {
     peer: Peer,
     name: String,
     id: CharArray16,
-    retry: Retry,
-    retrier: Option<Retrier>,
 }
 
 impl ParamGetTx {
     /// Read `name` from `peer`.
-    pub fn new(peer: Peer, name: &str, retry: Retry) -> Result<Self, ParamIdError> {
-        Ok(ParamGetTx {
+    pub fn new(peer: Peer, name: &str, retry: Retry) -> Result<Retrying<Self>, ParamIdError> {
+        let tx = ParamGetTx {
             peer,
             name: name.to_string(),
             id: encode_param_id(name)?,
-            retry,
-            retrier: None,
-        })
+        };
+        Ok(Retrying::new(tx, retry))
     }
 
     fn message(&self) -> MavMessage {
@@ -136,35 +125,25 @@ impl ParamGetTx {
     }
 }
 
-impl Transaction for ParamGetTx {
+impl Exchange for ParamGetTx {
     fn what(&self) -> String {
         format!("PARAM_GET {}", self.name)
     }
 
-    fn start(&mut self, now: f64, out: &mut Vec<MavMessage>) {
-        self.retrier = Some(Retrier::new(self.retry, now));
+    fn sysid(&self) -> u8 {
+        self.peer.system
+    }
+
+    fn first(&mut self, out: &mut Out) {
         out.push(self.message());
     }
 
-    fn on_message(&mut self, msg: &MavMessage, _now: f64, _out: &mut Vec<MavMessage>) -> Step {
+    fn on_message(&mut self, msg: &MavMessage, _: f64, _: &mut Retrier, _: &mut Out) -> Step {
         let value = names_match(msg, &self.id)?;
         Some(Ok(Success::Param {
             name: self.name.clone(),
             value,
         }))
-    }
-
-    fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
-        let what = self.what();
-        let r = self.retrier.as_mut()?;
-        match r.due(now) {
-            Due::Wait => None,
-            Due::Resend => {
-                out.push(self.message());
-                None
-            }
-            Due::GiveUp => Some(Err(r.timeout(what, self.peer.system, now))),
-        }
     }
 }
 
@@ -173,20 +152,17 @@ impl Transaction for ParamGetTx {
 pub struct ParamListTx {
     peer: Peer,
     table: ParamTable,
-    retry: Retry,
-    retrier: Option<Retrier>,
 }
 
 impl ParamListTx {
     /// Download every parameter of `peer`. `retry.interval` is the quiet time after which
     /// missing values are asked for again.
-    pub fn new(peer: Peer, retry: Retry) -> Self {
-        ParamListTx {
+    pub fn new(peer: Peer, retry: Retry) -> Retrying<Self> {
+        let tx = ParamListTx {
             peer,
             table: ParamTable::default(),
-            retry,
-            retrier: None,
-        }
+        };
+        Retrying::new(tx, retry)
     }
 
     fn list(&self) -> MavMessage {
@@ -206,7 +182,7 @@ impl ParamListTx {
     }
 }
 
-impl Transaction for ParamListTx {
+impl Exchange for ParamListTx {
     fn what(&self) -> String {
         "PARAM_REQUEST_LIST".into()
     }
@@ -215,61 +191,55 @@ impl Transaction for ParamListTx {
         Some("parameter list download")
     }
 
-    fn start(&mut self, now: f64, out: &mut Vec<MavMessage>) {
-        self.retrier = Some(Retrier::new(self.retry, now));
+    fn sysid(&self) -> u8 {
+        self.peer.system
+    }
+
+    fn first(&mut self, out: &mut Out) {
         out.push(self.list());
     }
 
-    fn on_message(&mut self, msg: &MavMessage, now: f64, _out: &mut Vec<MavMessage>) -> Step {
+    fn on_message(&mut self, msg: &MavMessage, now: f64, rt: &mut Retrier, _: &mut Out) -> Step {
         let MavMessage::PARAM_VALUE(v) = msg else {
             return None;
         };
         self.table.on_value(v)?;
-        if let Some(r) = &mut self.retrier {
-            r.progress(now);
-        }
+        rt.progress(now);
         if self.table.complete() {
             return Some(Ok(Success::Params(self.table.values.clone())));
         }
         None
     }
 
-    fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
-        let what = self.what();
-        let r = self.retrier.as_mut()?;
-        match r.due(now) {
-            Due::Wait => None,
-            Due::Resend => {
-                let missing = self.table.missing();
-                if self.table.count.is_none() {
-                    out.push(self.list());
-                } else {
-                    out.extend(
-                        missing
-                            .into_iter()
-                            .take(READS_PER_ROUND)
-                            .map(|i| self.read(i)),
-                    );
-                }
-                None
-            }
-            Due::GiveUp => {
-                let mut e = r.timeout(what, self.peer.system, now);
-                if let (TxError::Timeout { what, .. }, Some(n)) = (&mut e, self.table.count) {
-                    *what = format!(
-                        "PARAM_REQUEST_LIST ({} of {n} received)",
-                        n as usize - self.table.missing().len()
-                    );
-                }
-                Some(Err(e))
-            }
+    fn resend(&mut self, _send: u32, out: &mut Out) {
+        let missing = self.table.missing();
+        if self.table.count.is_none() {
+            out.push(self.list());
+        } else {
+            out.extend(
+                missing
+                    .into_iter()
+                    .take(READS_PER_ROUND)
+                    .map(|i| self.read(i)),
+            );
         }
+    }
+
+    fn timed_out(&self, mut e: TxError) -> TxError {
+        if let (TxError::Timeout { what, .. }, Some(n)) = (&mut e, self.table.count) {
+            *what = format!(
+                "PARAM_REQUEST_LIST ({} of {n} received)",
+                n as usize - self.table.missing().len()
+            );
+        }
+        e
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::tx::Transaction;
     use heli_protocol::dialect::PARAM_VALUE_DATA;
 
     const PEER: Peer = Peer {

@@ -162,6 +162,92 @@ pub trait Transaction: std::fmt::Debug + Send {
     fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step;
 }
 
+/// Messages to send, appended to by transactions.
+pub type Out = Vec<MavMessage>;
+
+/// One exchange's protocol without its retry bookkeeping. [`Retrying`] makes it a
+/// [`Transaction`]: it creates the [`Retrier`] at the first send, resends when the answer is
+/// overdue and gives up with a timeout once every attempt is used, so no transfer writes that
+/// skeleton again.
+pub trait Exchange: std::fmt::Debug + Send {
+    /// What is being asked, for messages.
+    fn what(&self) -> String;
+    /// The vehicle's system id, for errors.
+    fn sysid(&self) -> u8;
+    /// See [`Transaction::exclusive_kind`].
+    fn exclusive_kind(&self) -> Option<&'static str> {
+        None
+    }
+    /// The first send.
+    fn first(&mut self, out: &mut Out);
+    /// The answer is overdue: send again (by default the first send again). `send` numbers
+    /// this send (2 for the first retry).
+    fn resend(&mut self, _send: u32, out: &mut Out) {
+        self.first(out);
+    }
+    /// A message from the vehicle at `now`. Call `rt.progress(now)` when it moved the exchange
+    /// on (the attempts count afresh from there).
+    fn on_message(&mut self, msg: &MavMessage, now: f64, rt: &mut Retrier, out: &mut Out) -> Step;
+    /// Every attempt used: the error to report (default: `timeout` as it is).
+    fn timed_out(&self, timeout: TxError) -> TxError {
+        timeout
+    }
+}
+
+/// An [`Exchange`] with its retries: the one retrying transfer every kind is built on.
+#[derive(Debug)]
+pub struct Retrying<E> {
+    exchange: E,
+    retry: Retry,
+    retrier: Option<Retrier>,
+}
+
+impl<E: Exchange> Retrying<E> {
+    /// `exchange` retried under `retry`.
+    pub fn new(exchange: E, retry: Retry) -> Self {
+        Retrying {
+            exchange,
+            retry,
+            retrier: None,
+        }
+    }
+}
+
+impl<E: Exchange> Transaction for Retrying<E> {
+    fn what(&self) -> String {
+        self.exchange.what()
+    }
+
+    fn exclusive_kind(&self) -> Option<&'static str> {
+        self.exchange.exclusive_kind()
+    }
+
+    fn start(&mut self, now: f64, out: &mut Vec<MavMessage>) {
+        self.retrier = Some(Retrier::new(self.retry, now));
+        self.exchange.first(out);
+    }
+
+    fn on_message(&mut self, msg: &MavMessage, now: f64, out: &mut Vec<MavMessage>) -> Step {
+        let r = self.retrier.as_mut()?;
+        self.exchange.on_message(msg, now, r, out)
+    }
+
+    fn on_tick(&mut self, now: f64, out: &mut Vec<MavMessage>) -> Step {
+        let r = self.retrier.as_mut()?;
+        match r.due(now) {
+            Due::Wait => None,
+            Due::Resend => {
+                self.exchange.resend(r.sends(), out);
+                None
+            }
+            Due::GiveUp => {
+                let e = r.timeout(self.exchange.what(), self.exchange.sysid(), now);
+                Some(Err(self.exchange.timed_out(e)))
+            }
+        }
+    }
+}
+
 /// What a [`Retrier`] says at a tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Due {

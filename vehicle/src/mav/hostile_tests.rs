@@ -75,12 +75,7 @@ fn arm_refused_off_its_stop_and_right_after_a_disarm() {
     // Held still 10° above the stop (a hand under the rig): not resting on its stop.
     h.snap.angles = [stop + 0.17, 0.0, 0.0];
     h.run(1.0, false);
-    let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-        param1: 1.0,
-        target_system: 1,
-        ..Default::default()
-    }));
+    let out = h.command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0);
     assert_eq!(
         ack_of(&out, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM),
         Some(MavResult::MAV_RESULT_TEMPORARILY_REJECTED)
@@ -188,13 +183,7 @@ fn heartbeat_cannot_be_silenced() {
 fn available_modes_index_nan_or_negative_is_denied() {
     let mut h = H::new();
     for index in [f32::NAN, -1.0, 1.5, 6.0, f32::INFINITY] {
-        let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-            param1: 435.0,
-            param2: index,
-            target_system: 1,
-            ..Default::default()
-        }));
+        let out = h.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, 435.0, index);
         assert_eq!(
             ack_of(&out, MavCmd::MAV_CMD_REQUEST_MESSAGE),
             Some(MavResult::MAV_RESULT_DENIED),
@@ -203,13 +192,7 @@ fn available_modes_index_nan_or_negative_is_denied() {
         assert_eq!(count_id(&out, 435), 0);
     }
     for (index, n) in [(0.0, 5), (1.0, 1), (5.0, 1)] {
-        let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-            param1: 435.0,
-            param2: index,
-            target_system: 1,
-            ..Default::default()
-        }));
+        let out = h.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, 435.0, index);
         assert_eq!(count_id(&out, 435), n, "index {index}");
     }
 }

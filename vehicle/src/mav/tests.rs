@@ -132,6 +132,22 @@ impl H {
         all
     }
 
+    /// COMMAND_LONG `command` (param1, param2; the rest 0) to system 1: everything it caused.
+    fn command(
+        &mut self,
+        command: MavCmd,
+        param1: f32,
+        param2: f32,
+    ) -> Vec<(Destination, Outbound)> {
+        self.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            command,
+            param1,
+            param2,
+            target_system: 1,
+            ..Default::default()
+        }))
+    }
+
     fn cmd(&mut self, command: MavCmd, p: [f32; 7], confirmation: u8) -> MavResult {
         let out = self.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1: p[0],
@@ -309,13 +325,7 @@ fn heartbeat_identity_at_one_hertz() {
 #[test]
 fn requested_identity_messages() {
     let mut h = H::new();
-    let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-        param1: 148.0,
-        target_system: 1,
-        target_component: 1,
-        ..Default::default()
-    }));
+    let out = h.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, 148.0, 0.0);
     let m = msgs(&out);
     assert!(
         matches!(&m[0], MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_ACCEPTED)
@@ -346,12 +356,7 @@ fn requested_identity_messages() {
         MavResult::MAV_RESULT_DENIED
     );
     // AVAILABLE_MODES: all five, or one by index.
-    let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-        param1: 435.0,
-        target_system: 1,
-        ..Default::default()
-    }));
+    let out = h.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, 435.0, 0.0);
     let modes: Vec<_> = msgs(&out)
         .into_iter()
         .filter_map(|m| match m {
@@ -365,13 +370,7 @@ fn requested_identity_messages() {
         .collect();
     assert_eq!(modes.len(), 5);
     assert_eq!(modes[2], (3, 2, "TRACK".to_string()));
-    let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-        param1: 435.0,
-        param2: 2.0,
-        target_system: 1,
-        ..Default::default()
-    }));
+    let out = h.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, 435.0, 2.0);
     assert_eq!(count_id(&out, 435), 1);
 }
 
@@ -552,12 +551,7 @@ fn arming_and_refused_transitions() {
         MavResult::MAV_RESULT_DENIED,
         "no mission"
     );
-    let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-        param1: 0.0,
-        target_system: 1,
-        ..Default::default()
-    }));
+    let out = h.command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 0.0);
     assert!(
         texts(&out).iter().any(|t| t.contains("DISARM refused")),
         "{:?}",
@@ -812,12 +806,7 @@ fn message_intervals_are_set_read_and_honoured() {
     );
     let out = h.run(10.0, false);
     assert_eq!(count_to(&out, GCS_PEER, 30), 100);
-    let out = h.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        command: MavCmd::MAV_CMD_GET_MESSAGE_INTERVAL,
-        param1: 30.0,
-        target_system: 1,
-        ..Default::default()
-    }));
+    let out = h.command(MavCmd::MAV_CMD_GET_MESSAGE_INTERVAL, 30.0, 0.0);
     assert!(msgs(&out).iter().any(|m| matches!(m, MavMessage::MESSAGE_INTERVAL(i) if i.message_id == 30 && i.interval_us == 100_000)));
     h.cmd(
         MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
