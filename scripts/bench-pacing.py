@@ -88,12 +88,7 @@ def measure(exe, args):
         if busy is not None:
             busy.kill()
             busy.wait(timeout=5)
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
+        sm.stop(proc, 5)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,8 @@ from pymavlink import mavutil
 
 mav = mavutil.mavlink
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))
+from proc_util import stop  # noqa: E402
 TRACK = 2
 
 
@@ -167,12 +169,7 @@ def main():
               f" armed={armed} mode={mode})")
         print(f"load average: {os.getloadavg()}")
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
+        stop(proc, 5)
 
 
 if __name__ == "__main__":

@@ -12,12 +12,17 @@ Every loop is bounded."""
 
 import argparse
 import os
+import pathlib
 import socket
 import subprocess
+import sys
 import time
 
 os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "tests"))
+from proc_util import free_udp_port, stop  # noqa: E402
 
 
 def errors_comm(c):
@@ -39,10 +44,7 @@ def main():
     ap.add_argument("--seconds", type=float, default=2)
     ap.add_argument("--params", default=None)
     a = ap.parse_args()
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
+    port = free_udp_port()
     args = [a.bin, "run", "--link", f"udpin:127.0.0.1:{port}"]
     if a.params:
         args += ["--params", a.params]
@@ -79,8 +81,7 @@ def main():
               f"PARAM_VALUE received {got} ({100 * got / n:.1f} %); "
               f"vehicle reports {dropped} dropped (SYS_STATUS errors_comm)")
     finally:
-        p.terminate()
-        p.wait(timeout=10)
+        stop(p)
 
 
 if __name__ == "__main__":

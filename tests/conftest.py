@@ -7,8 +7,6 @@ instead of hanging CI. Ports are free loopback ports picked at run time.
 
 import contextlib
 import os
-import signal
-import socket
 import subprocess
 import threading
 import time
@@ -20,21 +18,14 @@ os.environ.setdefault("MAVLINK_DIALECT", "ardupilotmega")
 import pytest  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 
-REPO = Path(__file__).resolve().parent.parent
+from proc_util import BUILD_TIMEOUT_S, REPO, free_udp_port, stop, workspace_binary  # noqa: E402,F401
+
 GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = 190
 VEHICLE_SYSTEM_ID = 1
 VEHICLE_COMPONENT_ID = 1
 START_TIMEOUT_S = 15.0
 STOP_TIMEOUT_S = 10.0
-BUILD_TIMEOUT_S = 1200.0
-
-
-def free_udp_port():
-    """A UDP port on 127.0.0.1 that was free a moment ago (the OS picks it)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def udp_port_bound(port):
@@ -57,18 +48,7 @@ def udp_port_bound(port):
 @pytest.fixture(scope="session")
 def vehicle_bin():
     """Path to heli-vehicle: $HELI_VEHICLE_BIN, or target/debug/heli-vehicle built once."""
-    override = os.environ.get("HELI_VEHICLE_BIN")
-    if override:
-        path = Path(override)
-        assert path.is_file(), f"HELI_VEHICLE_BIN={override} is not a file"
-        return path
-    subprocess.run(
-        ["cargo", "build", "-p", "heli-vehicle", "--bin", "heli-vehicle"],
-        cwd=REPO,
-        check=True,
-        timeout=BUILD_TIMEOUT_S,
-    )
-    return REPO / "target" / "debug" / "heli-vehicle"
+    return workspace_binary("HELI_VEHICLE_BIN", "heli-vehicle", "heli-vehicle")
 
 
 @pytest.fixture(scope="session")
@@ -107,12 +87,7 @@ class Vehicle:
     def stop(self, timeout=STOP_TIMEOUT_S):
         """SIGTERM, wait up to `timeout`, then SIGKILL. Returns the exit code."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=timeout)
+            stop(self.proc, timeout)
         return self.proc.returncode
 
     def output(self):

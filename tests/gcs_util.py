@@ -3,14 +3,13 @@ bounded time, and reading its JSON. Every run has a timeout; every wait is bound
 """
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from conftest import BUILD_TIMEOUT_S, REPO
+from proc_util import workspace_binary
 
 RUN_TIMEOUT_S = 60.0
 
@@ -18,18 +17,7 @@ RUN_TIMEOUT_S = 60.0
 @pytest.fixture(scope="session")
 def gcs_bin():
     """Path to heli-gcs: $HELI_GCS_BIN, or target/debug/heli-gcs built once."""
-    override = os.environ.get("HELI_GCS_BIN")
-    if override:
-        path = Path(override)
-        assert path.is_file(), f"HELI_GCS_BIN={override} is not a file"
-        return path
-    subprocess.run(
-        ["cargo", "build", "-p", "heli-gcs", "--bin", "heli-gcs"],
-        cwd=REPO,
-        check=True,
-        timeout=BUILD_TIMEOUT_S,
-    )
-    return REPO / "target" / "debug" / "heli-gcs"
+    return workspace_binary("HELI_GCS_BIN", "heli-gcs", "heli-gcs")
 
 
 def run_gcs(gcs_bin, *args, timeout=RUN_TIMEOUT_S, cwd=None):

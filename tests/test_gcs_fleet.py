@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import free_udp_port
+from proc_util import free_udp_port, stop
 from gcs_util import gcs_bin, ok, refused, run_gcs, status  # noqa: F401
 
 HERE = Path(__file__).resolve().parent
@@ -91,9 +91,4 @@ def test_two_vehicles_through_mavproxy(vehicle, gcs_bin, mavproxy_ready, tmp_pat
         check_fleet(gcs_bin, lk)
         assert router.poll() is None, log.read_text()
     finally:
-        router.terminate()
-        try:
-            router.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            router.kill()
-            router.wait(timeout=10)
+        stop(router)

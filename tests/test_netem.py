@@ -19,6 +19,7 @@ import time
 import pytest
 from conftest import GCS_COMPONENT_ID, GCS_SYSTEM_ID, heartbeats, send_heartbeat, wait_heartbeat
 from netns_util import VEHICLE_IP, Netns, require_netns
+from proc_util import stop
 from pymavlink import mavutil
 from vehicle_util import (HOLD, TRACK, accepted, arm, attitude_item, command, send_setpoint,
                           set_mode, wait_mode, wait_msg, wait_text)
@@ -47,12 +48,7 @@ def net(vehicle_bin, run_supported, tmp_path_factory):
     try:
         yield n
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
+        stop(proc)
         out.close()
         err.close()
         n.close()
