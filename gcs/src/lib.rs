@@ -3,7 +3,8 @@
 //!
 //! - [`model`]: the pure core (fleet, link quality, telemetry, transactions).
 //! - [`mission_file`]: our TOML mission files and QGC WPL 110, both ways.
-//! - [`link`]: the UDP driver (the only module with sockets).
+//! - [`link`]: the UDP link, `heli_protocol::link` in the ground-station role (the only module
+//!   with sockets).
 //! - [`cli`]: the scriptable subcommands, each a thin runner over the core.
 //! - [`tlog_read`], [`series`], [`plot`]: logs read back, tabulated and drawn.
 //! - [`tui`]: the interactive view (ratatui); [`demo`] runs it on a local simulated vehicle.

@@ -19,7 +19,8 @@
 //!   (`control::pid::test_loop`) drive a bare controller on the exact model instead: a test
 //!   of the law, with no sensors, estimator or pilot.
 //! - [`plant`]: the seam to what flies (in-process simulator or a HIL link).
-//! - [`link`]: the UDP MAVLink link layer (peers, signing, `.tlog`).
+//! - [`link`]: the UDP MAVLink link, `heli_protocol::link` (shared with the ground station)
+//!   in the vehicle role, plus the vehicle's default endpoints.
 //! - [`health`]: the link's, pacer's and plant's counters as SYS_STATUS and STATUSTEXT.
 
 pub mod control;
