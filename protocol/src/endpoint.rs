@@ -6,6 +6,12 @@
 use std::net::SocketAddr;
 use std::str::FromStr;
 
+/// The port ground stations listen on by convention (QGroundControl, MAVProxy): the vehicle
+/// pushes there by default and heli-gcs listens there by default.
+pub const GCS_PORT: u16 = 14550;
+/// The port the vehicle serves on by default (`udpin:0.0.0.0:14560`).
+pub const VEHICLE_PORT: u16 = 14560;
+
 /// One UDP endpoint: where to listen, or where to push to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Endpoint {

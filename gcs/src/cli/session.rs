@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow, bail};
 use heli_protocol::SigningKey;
-use heli_protocol::endpoint::Endpoint;
+use heli_protocol::endpoint::{Endpoint, GCS_PORT};
 
 use crate::link::{self, Link};
 use crate::model::tx::{Success, TxId};
@@ -42,7 +42,7 @@ impl LinkOpts {
     /// The endpoints, or the default udpin:0.0.0.0:14550.
     pub fn endpoints(&self) -> Vec<Endpoint> {
         if self.links.is_empty() {
-            vec![Endpoint::UdpIn(([0, 0, 0, 0], 14550).into())]
+            vec![Endpoint::UdpIn(([0, 0, 0, 0], GCS_PORT).into())]
         } else {
             self.links.clone()
         }

@@ -7,5 +7,5 @@ pub mod endpoint;
 pub use endpoint::{Endpoint, EndpointError, default_endpoints};
 pub use heli_protocol::link::{
     DEFAULT_PEER_TIMEOUT, Destination, Inbound, InboundMessage, Link, LinkConfig, LinkStats,
-    PeerId, Role, core, peers,
+    PeerId, Role, core, peers, unix_time_us,
 };

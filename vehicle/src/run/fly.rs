@@ -105,7 +105,7 @@ pub async fn start(cfg: RunConfig, shutdown: impl Future<Output = ()>) -> anyhow
     let id = Identity {
         system_id: cfg.system_id,
         component_id: ids::VEHICLE_COMPONENT_ID,
-        unix_epoch_us: Pacer::unix_time_us(),
+        unix_epoch_us: crate::link::unix_time_us(),
     };
     fly(
         FlyParts {

@@ -22,7 +22,7 @@ use std::str::FromStr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc;
-use std::time::{Duration, SystemTime};
+use std::time::Duration;
 use tokio::sync::Notify;
 
 /// How far behind the schedule the loop may fall before the schedule is re-anchored.
@@ -162,14 +162,6 @@ impl Pacer {
         self.paced
             .as_ref()
             .map_or(0, |p| p.reanchored.load(Ordering::Relaxed))
-    }
-
-    /// Unix time now, µs (for SYSTEM_TIME's epoch; 0 if the clock is before 1970).
-    pub fn unix_time_us() -> u64 {
-        SystemTime::now()
-            .duration_since(SystemTime::UNIX_EPOCH)
-            .map(|d| d.as_micros() as u64)
-            .unwrap_or(0)
     }
 }
 
