@@ -199,7 +199,8 @@ def rss_kb(pid):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sim-seconds", type=float, default=3600.0)
+    ap.add_argument("--sim-seconds", type=float, default=3600.0,
+                    help="simulated s of looping mission, from the first MISSION_START")
     ap.add_argument("--max-wall", type=float, default=3600.0, help="give up after this many s")
     ap.add_argument("--rss-every", type=float, default=5.0)
     ap.add_argument("--port", type=int, default=14795)
@@ -239,6 +240,7 @@ def main():
 
         rss = [(time.monotonic() - w_start, 0.0, rss_kb(proc.pid))]  # set up and armed
         answered = collections.Counter()
+        requested = [0]
 
         def on_c(m):
             if m.get_type() == "PARAM_VALUE":
@@ -249,6 +251,7 @@ def main():
                 name = PARAMS[state["k"] % len(PARAMS)]
                 g.send(g.c.mav.param_request_read_send, 1, 1, name.encode(), -1)
                 state["k"] += 1
+                requested[0] += 1
                 state["param"] = now + 0.2
             if now >= state["sp"]:
                 g.send(sm.setpoint, g.c)
@@ -267,6 +270,7 @@ def main():
         start_mission()
         loops = []
         running = None  # the loop in flight: start (t, ZETA_E), then end (t, ZETA_E)
+        mission_t0 = None  # vehicle time the first loop started
         next_rss = time.monotonic() + args.rss_every
         last_start_sent = time.monotonic()
         while True:
@@ -290,10 +294,13 @@ def main():
             for st, tt, z in transitions:
                 if st == mav.MISSION_STATE_ACTIVE and running is None:
                     running = dict(start=tt, z0=z)
+                    if mission_t0 is None:
+                        mission_t0 = tt
                 elif st == mav.MISSION_STATE_COMPLETE and running is not None:
                     running.setdefault("end", tt)
                     running.setdefault("z1", z)
-            if t >= args.sim_seconds and (running is None or "end" not in running):
+            if mission_t0 is not None and t - mission_t0 >= args.sim_seconds and (
+                    running is None or "end" not in running):
                 break
             if running is not None and "end" in running:
                 after = [e for e in errs if e[0] > running["end"]]
@@ -334,7 +341,8 @@ def main():
         kb = [r[2] for r in rss if r[2] is not None]
         deg = math.degrees
         out = dict(
-            sim_seconds=sim_t, wall_seconds=w_end - w_start, speed=sim_t / (w_end - w_start),
+            sim_seconds=sim_t, mission_seconds=sim_t - (mission_t0 or sim_t),
+            wall_seconds=w_end - w_start, speed=sim_t / (w_end - w_start),
             rss_kb=dict(start=kb[0], end=kb[-1], max=max(kb), samples=len(kb)),
             rss_series=rss,
             loops=len(loops), loop_figures=loops,
@@ -342,11 +350,12 @@ def main():
                                  "loop_overruns", "plant_refusals", "send_failures"],
                                 sys_status or [])),
             fell_behind_texts=behind, statustext_kinds=texts, mode=mode, armed=armed,
-            params_answered=sum(answered.values()),
+            params_requested=requested[0], params_answered=sum(answered.values()),
             read={n: sum(g.counts.values()) for n, g in zip("ABC", gcs)},
             vehicle_stop=stopped[-1] if stopped else None, load_average=os.getloadavg())
         print(f"{sim_t:.0f} sim s in {w_end - w_start:.0f} wall s ({sim_t / (w_end - w_start):.0f}x),"
-              f" {len(loops)} mission loops; ended armed={armed} mode={mode}")
+              f" of which {out['mission_seconds']:.0f} s looping the mission: {len(loops)} loops;"
+              f" ended armed={armed} mode={mode}")
         print(f"RSS kB: start {kb[0]} end {kb[-1]} max {max(kb)} ({len(kb)} samples)")
         for name, lp in [("first", loops[0] if loops else None),
                          ("second", loops[1] if len(loops) > 1 else None),
@@ -364,7 +373,8 @@ def main():
                   f" max {deg(lp['max_e']):.3g}/{deg(lp['max_t']):.3g} deg")
         print(f"vehicle: {stopped[-1] if stopped else 'no stop line'}")
         print(f"SYS_STATUS: {out['sys_status']}; 'fell behind' texts: {behind}")
-        print(f"GCS datagrams read: {out['read']}; PARAM_VALUE answers to C: {out['params_answered']}")
+        print(f"GCS datagrams read: {out['read']}; PARAM_VALUE answers to C: {out['params_answered']}"
+              f" of {out['params_requested']} reads")
         print(f"STATUSTEXT kinds: {texts}")
         print(f"load average: {out['load_average']}")
         if args.json:

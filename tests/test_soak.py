@@ -25,7 +25,7 @@ def test_soak_loops_the_mission_with_three_ground_stations(vehicle_bin, run_supp
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     out = json.loads(r.stdout.strip().splitlines()[-1])
     loops = out["loop_figures"]
-    assert out["sim_seconds"] >= SIM_SECONDS, out
+    assert out["mission_seconds"] >= SIM_SECONDS, out
     assert len(loops) >= 3, out
     assert out["armed"] and out["mode"] in (1, 3), out  # HOLD after a loop, or MISSION
     # No overruns, send failures or corrupt frames; no "fell behind".

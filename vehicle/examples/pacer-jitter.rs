@@ -3,7 +3,8 @@
 //! For `--seconds` of wall time each, on a current-thread tokio runtime like `heli-vehicle
 //! run`'s: the old wait (`tokio::time::sleep_until` to absolute deadlines) and the pacing
 //! thread ([`Pacer`]) with each `--spin` (µs before the deadline where it stops sleeping and
-//! spins). Prints the period error |Δwake − 10 ms| p50/p99/max, the drift (last wake − first
+//! spins), and a bare thread sleeping to the same deadlines with no hand-off to the runtime
+//! (what running the control tick on the pacing thread would see). Prints the period error |Δwake − 10 ms| p50/p99/max, the drift (last wake − first
 //! wake − ticks · 10 ms), the CPU time the process used and the load average.
 //!
 //! Run: `cargo run --release -p heli-vehicle --example pacer-jitter -- [--seconds 20] [--spin 0,100,200]`
@@ -33,6 +34,10 @@ fn main() -> anyhow::Result<()> {
     let n = (seconds / PERIOD.as_secs_f64()) as usize;
     rt.block_on(async {
         report("tokio sleep_until", &tokio_waits(n).await);
+        let bare = std::thread::spawn(move || bare_waits(n))
+            .join()
+            .map_err(|_| anyhow::anyhow!("bare thread panicked"))?;
+        report("bare thread, no hand-off", &bare);
         for us in spins {
             let mut pacer = Pacer::with_spin(
                 PERIOD.as_secs_f64(),
@@ -66,6 +71,17 @@ async fn tokio_waits(n: usize) -> Vec<Instant> {
     let mut wakes = Vec::with_capacity(n);
     for k in 1..=n as u32 {
         tokio::time::sleep_until(start + PERIOD * k).await;
+        wakes.push(Instant::now());
+    }
+    wakes
+}
+
+/// A thread of its own sleeping to absolute deadlines (std: relative sleeps to each).
+fn bare_waits(n: usize) -> Vec<Instant> {
+    let start = Instant::now();
+    let mut wakes = Vec::with_capacity(n);
+    for k in 1..=n as u32 {
+        std::thread::sleep((start + PERIOD * k).saturating_duration_since(Instant::now()));
         wakes.push(Instant::now());
     }
     wakes
