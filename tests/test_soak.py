@@ -9,7 +9,7 @@ import os
 import subprocess
 import sys
 
-from conftest import REPO, free_udp_port
+from proc_util import REPO, free_udp_port
 
 SIM_SECONDS = 400
 HOLD_S = 20.0
