@@ -5,7 +5,7 @@
 //! Each entry point takes arbitrary bytes, drives one real input path of the vehicle or the
 //! ground station with them, and panics only when an invariant breaks (a crash is a bug):
 //! - [`datagram`]: bytes → the vehicle's link parse (`LinkCore::on_datagram`) → the protocol
-//!   state machine (`VehicleLink::handle`/`tick`) → the link's send planning;
+//!   state machine (`ProtocolMachine::handle`/`tick`) → the link's send planning;
 //! - [`params_protocol`] and [`mission_protocol`]: structure-aware, well-framed messages of
 //!   the parameter and mission protocols (any field values) straight into the state machine;
 //! - [`params_file`]: the vehicle's `--params` file loader and start-up path;

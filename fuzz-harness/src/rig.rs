@@ -31,7 +31,7 @@ use heli_protocol::mavlink::{MavlinkVersion, Message, MessageData};
 use heli_protocol::{MavHeader, MavMessage, Outbound};
 use heli_vehicle::link::core::LinkCore;
 use heli_vehicle::link::{Destination, Endpoint, Inbound, InboundMessage, LinkConfig, PeerId};
-use heli_vehicle::mav::{Identity, Persistence, VehicleLink};
+use heli_vehicle::mav::{Identity, Persistence, ProtocolMachine};
 use heli_vehicle::onboard::{Decided, Inputs, Report, Request, Setup, VehicleCore};
 use heli_vehicle::params::ParamStore;
 use heli_vehicle::plant::PlantMeasurement;
@@ -239,7 +239,7 @@ impl Rig {
     }
 
     /// The state machine, for assertions of tests.
-    pub fn vehicle(&self) -> &VehicleLink {
+    pub fn vehicle(&self) -> &ProtocolMachine {
         self.vehicle.protocol()
     }
 }

@@ -71,9 +71,9 @@ impl std::fmt::Display for HilEndpoint {
     }
 }
 
-/// One received message and who sent it.
+/// One message received on the HIL port and who sent it.
 #[derive(Debug, Clone)]
-pub struct Received {
+pub struct HilMessage {
     /// Sender's system id.
     pub system_id: u8,
     /// Sender's component id.
@@ -174,7 +174,7 @@ impl HilPort {
 
     /// Wait up to `timeout` for at least one message; returns all that arrived together
     /// (empty on timeout). Undecodable bytes are skipped.
-    pub fn recv(&mut self, timeout: Duration) -> io::Result<Vec<Received>> {
+    pub fn recv(&mut self, timeout: Duration) -> io::Result<Vec<HilMessage>> {
         let deadline = Instant::now() + timeout;
         loop {
             let left = deadline
@@ -187,7 +187,7 @@ impl HilPort {
         }
     }
 
-    fn recv_once(&mut self, wait: Duration) -> io::Result<Vec<Received>> {
+    fn recv_once(&mut self, wait: Duration) -> io::Result<Vec<HilMessage>> {
         match &mut self.transport {
             Transport::Udp {
                 socket,
@@ -209,7 +209,7 @@ impl HilPort {
                     .into_iter()
                     .filter_map(|f| {
                         let f = f.ok()?;
-                        Some(Received {
+                        Some(HilMessage {
                             system_id: u8::try_from(f.header.system_id).unwrap_or(0),
                             component_id: f.header.component_id,
                             message: f.message.ok()?,
@@ -229,7 +229,7 @@ impl HilPort {
                 Ok(deframer
                     .push(&self.buf[..n])
                     .into_iter()
-                    .map(|(s, c, m)| Received {
+                    .map(|(s, c, m)| HilMessage {
                         system_id: s,
                         component_id: c,
                         message: m,

@@ -1,7 +1,7 @@
 //! Speed of the vehicle's MAVLink path (docs/performance.md, "Vehicle I/O and pacing"): a
 //! fixed set of real frames (ATTITUDE, HEARTBEAT, COMMAND_LONG, SET_ATTITUDE_TARGET,
 //! PARAM_SET, unsigned and signed) through the link's own receive path
-//! (`LinkCore::receive_into` with one reused `Received`, as the driver calls it: framing,
+//! (`LinkCore::receive_into` with one reused `Admitted`, as the driver calls it: framing,
 //! signing rule, peer table, addressing, decode), and the outbound telemetry (ATTITUDE,
 //! HEARTBEAT) through `LinkCore::plan_send` (encode, sign) — no sockets, so this is the CPU cost
 //! per frame. The `_logging` variants have a `.tlog` open, so the core also builds the records.
@@ -25,7 +25,7 @@ use heli_protocol::dialect::{
     SET_ATTITUDE_TARGET_DATA,
 };
 use heli_protocol::{Encoder, Outbound, SigningKey};
-use heli_vehicle::link::core::{LinkCore, Received};
+use heli_vehicle::link::core::{Admitted, LinkCore};
 use heli_vehicle::link::{Destination, Endpoint, LinkConfig};
 
 /// Wall clock handed to the link (µs since the Unix epoch); signed frames are stamped near it.
@@ -136,9 +136,9 @@ fn logging(mut cfg: LinkConfig) -> LinkConfig {
 }
 
 /// Feed every frame to a fresh core and return how many became messages, reusing one
-/// `Received` as the link's driver does.
+/// `Admitted` as the link's driver does.
 fn receive_all(core: &mut LinkCore, frames: &[Vec<u8>], now: Instant) -> usize {
-    let mut r = Received::default();
+    let mut r = Admitted::default();
     frames
         .iter()
         .map(|f| {

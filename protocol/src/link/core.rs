@@ -26,9 +26,10 @@ use super::{
 };
 use crate::endpoint::Endpoint;
 
-/// What to do with a datagram's worth of work.
+/// What the link admitted from received datagrams: the messages for the state machine and
+/// their `.tlog` records.
 #[derive(Debug, Default)]
-pub struct Received {
+pub struct Admitted {
     /// Messages for the state machine, in arrival order.
     pub inbound: Vec<Inbound>,
     /// `.tlog` records of every admitted frame (except SETUP_SIGNING, which holds the key);
@@ -36,7 +37,7 @@ pub struct Received {
     pub tlog: Vec<Vec<u8>>,
 }
 
-impl Received {
+impl Admitted {
     /// Empty it, keeping its buffers.
     pub fn clear(&mut self) {
         self.inbound.clear();
@@ -214,14 +215,14 @@ impl LinkCore {
         datagram: &[u8],
         now: Instant,
         unix_time_us: u64,
-    ) -> Received {
-        let mut out = Received::default();
+    ) -> Admitted {
+        let mut out = Admitted::default();
         self.receive_into(endpoint, from, datagram, now, unix_time_us, &mut out);
         out
     }
 
-    /// [`LinkCore::on_datagram`] appending to `out`, so a driver reuses one [`Received`]'s
-    /// buffers for every datagram (take what it needs, then [`Received::clear`]).
+    /// [`LinkCore::on_datagram`] appending to `out`, so a driver reuses one [`Admitted`]'s
+    /// buffers for every datagram (take what it needs, then [`Admitted::clear`]).
     pub fn receive_into(
         &mut self,
         endpoint: usize,
@@ -229,7 +230,7 @@ impl LinkCore {
         datagram: &[u8],
         now: Instant,
         unix_time_us: u64,
-        out: &mut Received,
+        out: &mut Admitted,
     ) {
         self.stats.datagrams += 1;
         for parsed in parse_datagram(datagram) {
@@ -247,7 +248,7 @@ impl LinkCore {
         frame: Frame,
         now: Instant,
         unix_time_us: u64,
-        out: &mut Received,
+        out: &mut Admitted,
     ) {
         let authenticated = match admit_allowing(
             self.key.as_ref(),

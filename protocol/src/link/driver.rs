@@ -19,7 +19,7 @@ use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
-use super::core::{LinkCore, Received};
+use super::core::{Admitted, LinkCore};
 use super::overflow;
 use super::tlog_file::TlogFile;
 use super::{Destination, Inbound, LinkConfig, LinkStats, PeerId, Refused};
@@ -67,7 +67,7 @@ pub struct Link {
     pending: VecDeque<Inbound>,
     tlog: Option<TlogFile>,
     /// Reused for every datagram (its buffers keep their capacity).
-    scratch: Received,
+    scratch: Admitted,
     /// Each socket's latest kernel drop counter (datagrams its full receive buffer lost).
     kernel_drops: Vec<u32>,
 }
@@ -154,7 +154,7 @@ impl Link {
             pending: VecDeque::new(),
             tlog,
             kernel_drops: vec![0; cfg.endpoints.len()],
-            scratch: Received::default(),
+            scratch: Admitted::default(),
         })
     }
 

@@ -17,7 +17,7 @@
 use super::flight::{FORCE_DISARM, Refusal};
 use super::mission::Sender;
 use super::streams::{IntervalRequest, SetError};
-use super::{Effect, Persistence, Snapshot, VehicleLink, telemetry};
+use super::{Effect, Persistence, ProtocolMachine, Snapshot, telemetry};
 use heli_protocol::dialect::{
     COMMAND_ACK_DATA, COMMAND_INT_DATA, COMMAND_LONG_DATA, MESSAGE_INTERVAL_DATA, MavCmd,
     MavModeFlag, MavResult, MavSeverity,
@@ -148,7 +148,7 @@ fn as_u16(v: f32) -> Option<u16> {
     ((0.0..=65535.0).contains(&v) && v.fract() == 0.0).then_some(v as u16)
 }
 
-impl VehicleLink {
+impl ProtocolMachine {
     /// A command addressed to us. Sends exactly one COMMAND_ACK.
     pub(super) fn command(&mut self, from: Sender, c: Command, snap: &Snapshot) {
         let dedupe = changes_state(c.command);

@@ -1,5 +1,5 @@
-//! Entry points of the state machine: [`VehicleLink::handle`] for each received message and
-//! [`VehicleLink::tick`] once per control period.
+//! Entry points of the state machine: [`ProtocolMachine::handle`] for each received message and
+//! [`ProtocolMachine::tick`] once per control period.
 //!
 //! Addressing: a message with a target system other than ours (and not 0 = broadcast), or a
 //! target component other than ours (and not 0), is ignored, as are our own echoes and
@@ -17,7 +17,7 @@
 use super::commands::Command;
 use super::mission::item::{self, Envelope};
 use super::mission::{MissionChange, Replies, Sender};
-use super::{Effect, Snapshot, VehicleLink};
+use super::{Effect, ProtocolMachine, Snapshot};
 use crate::link::{Destination, Inbound, InboundMessage};
 use heli_protocol::dialect::{
     MISSION_ACK_DATA, MavMissionResult, MavMissionType, MavModeFlag, MavResult, MavSeverity,
@@ -30,7 +30,7 @@ use heli_protocol::{FlightMode, MavMessage, Outbound, SigningKey};
 /// SET_MODE has no COMMAND id; its ACK carries the message id, as ArduPilot does.
 const SET_MODE_ACK_ID: u32 = SET_MODE_DATA::ID;
 
-impl VehicleLink {
+impl ProtocolMachine {
     /// One received message at vehicle time `now`. Returns what to send.
     pub fn handle(
         &mut self,

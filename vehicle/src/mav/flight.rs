@@ -20,7 +20,7 @@
 
 use super::mission::runner::RunEvent;
 use super::streams::id;
-use super::{Effect, Snapshot, VehicleLink};
+use super::{Effect, ProtocolMachine, Snapshot};
 use heli_protocol::angles::{
     TYPE_MASK_IGNORE_ATTITUDE, TYPE_MASK_IGNORE_BODY_RATES, TYPE_MASK_IGNORE_THROTTLE,
     euler_from_quaternion, type_mask_ignores, wrap_pi,
@@ -49,9 +49,10 @@ pub const LAND_TIMEOUT: f64 = 120.0;
 /// The value of ARM_DISARM's param2 that forces a disarm in flight.
 pub const FORCE_DISARM: f32 = 21196.0;
 
-/// Mode and target state.
+/// The flight-mode state: mode in force and asked for, set-points, arming rest check, LAND
+/// settling and the GCS-loss failsafe.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Flight {
+pub struct ModeState {
     /// The mode in force.
     pub mode: FlightMode,
     /// The mode last asked for by a user (CURRENT_MODE.intended_custom_mode).
@@ -75,7 +76,7 @@ pub struct Flight {
     pub rest_elevation: Option<f64>,
 }
 
-impl Flight {
+impl ModeState {
     /// STANDBY at `now`.
     pub fn new(now: f64) -> Self {
         Self {
@@ -100,7 +101,7 @@ fn denied(text: impl Into<String>) -> Refusal {
     (MavResult::MAV_RESULT_DENIED, text.into())
 }
 
-impl VehicleLink {
+impl ProtocolMachine {
     /// ARM_DISARM p1 = 1.
     pub(super) fn arm(&mut self, snap: &Snapshot) -> Result<(), Refusal> {
         if self.armed() {

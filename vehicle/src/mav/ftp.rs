@@ -244,7 +244,7 @@ impl FtpServer {
     }
 }
 
-impl super::VehicleLink {
+impl super::ProtocolMachine {
     /// A FILE_TRANSFER_PROTOCOL request addressed to us: the replies go to its sender only.
     pub(super) fn ftp_request(&mut self, from: Sender, m: &FILE_TRANSFER_PROTOCOL_DATA) {
         let req = match FtpMessage::decode(&m.payload) {

@@ -275,7 +275,7 @@ fn ftp_frame(target_system: u8, req: &FtpMessage) -> crate::link::Inbound {
 
 #[test]
 fn dispatch_answers_ftp_to_its_sender_only_and_ignores_others_traffic() {
-    use super::super::{Identity, Snapshot, VehicleLink};
+    use super::super::{Identity, ProtocolMachine, Snapshot};
     use crate::link::Destination;
     use heli_protocol::Outbound;
     let id = Identity {
@@ -283,7 +283,7 @@ fn dispatch_answers_ftp_to_its_sender_only_and_ignores_others_traffic() {
         component_id: 1,
         unix_epoch_us: 0,
     };
-    let mut v = VehicleLink::new(id, ParamStore::default(), 0.0);
+    let mut v = ProtocolMachine::new(id, ParamStore::default(), 0.0);
     let snap = Snapshot::default();
     let open = req(Opcode::OpenFileRO, 2, 0, b"@PARAM/param.pck");
     assert!(

@@ -2,10 +2,10 @@
 //! messages and [`Effect`]s out. No sockets, no clock reads. It lives inside the vehicle core
 //! ([`crate::onboard::VehicleCore`]), which feeds it the received messages and a [`Snapshot`]
 //! of the control loop each tick and applies its effects before the same call returns; its
-//! set-points ([`VehicleLink::target`]) are the vehicle's only copy. Tests drive it alone the
+//! set-points ([`ProtocolMachine::target`]) are the vehicle's only copy. Tests drive it alone the
 //! same way.
 //!
-//! - [`VehicleLink`]: the whole state; message dispatch in [`dispatch`].
+//! - [`ProtocolMachine`]: the whole state; message dispatch in [`dispatch`].
 //! - [`flight`]: modes, arming, LAND, the GCS-loss failsafe, setpoints.
 //! - [`commands`]: COMMAND_LONG/INT with de-duplicated retries and exactly one ACK each.
 //! - [`param_proto`]: the parameter protocol over [`crate::params`].
@@ -109,13 +109,14 @@ pub enum Persistence {
     Unusable(String),
 }
 
-/// The vehicle's protocol state.
+/// The vehicle's MAVLink protocol state machine (modes, commands, parameters, FTP,
+/// missions, streams): [`Self::handle`] per message, [`Self::tick`] per control period.
 #[derive(Debug)]
-pub struct VehicleLink {
+pub struct ProtocolMachine {
     id: Identity,
     params: ParamStore,
     ftp: ftp::FtpServer,
-    flight: flight::Flight,
+    flight: flight::ModeState,
     streams: streams::Streams,
     commands: commands::CommandCache,
     missions: mission::Missions,
@@ -133,7 +134,7 @@ pub struct VehicleLink {
     reply_to: Option<PeerId>,
 }
 
-impl VehicleLink {
+impl ProtocolMachine {
     /// A vehicle in STANDBY at vehicle time `now`, with these parameter values.
     pub fn new(id: Identity, params: ParamStore, now: f64) -> Self {
         let rates = params.settings().rates;
@@ -141,7 +142,7 @@ impl VehicleLink {
             id,
             ftp: ftp::FtpServer::new(&params),
             params,
-            flight: flight::Flight::new(now),
+            flight: flight::ModeState::new(now),
             streams: streams::Streams::new(&rates, now),
             commands: commands::CommandCache::default(),
             missions: mission::Missions::default(),

@@ -7,13 +7,13 @@
 //! encoding). Unknown names get a STATUSTEXT and no PARAM_VALUE (there is nothing to echo).
 //!
 //! Persistence: with a usable `--params` file, the PARAM_VALUE of an accepted change is held
-//! back until the driver has written the file ([`VehicleLink::params_saved`]), so a ground
+//! back until the driver has written the file ([`ProtocolMachine::params_saved`]), so a ground
 //! station never sees a value acknowledged that a crash would lose. With an unusable file,
 //! every accepted change and every PARAM_REQUEST_LIST is followed by a STATUSTEXT saying
 //! that nothing is saved and why.
 
 use super::mission::Sender;
-use super::{Effect, Persistence, VehicleLink};
+use super::{Effect, Persistence, ProtocolMachine};
 use crate::params::{Change, ParamError};
 use heli_protocol::MavMessage;
 use heli_protocol::dialect::MavSeverity;
@@ -22,7 +22,7 @@ use heli_protocol::dialect::{
 };
 use heli_protocol::param_id::{decode_param_id, encode_param_id};
 
-impl VehicleLink {
+impl ProtocolMachine {
     fn param_value(&self, index: usize) -> Option<MavMessage> {
         let def = self.params.def(index)?;
         let value = self.params.value(index)? as f32;

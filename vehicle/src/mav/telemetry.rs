@@ -12,7 +12,7 @@
 
 use super::mission::runner::RunState;
 use super::streams::id;
-use super::{Identity, Snapshot, VehicleLink};
+use super::{Identity, ProtocolMachine, Snapshot};
 use crate::health::Health;
 use heli_protocol::FlightMode;
 use heli_protocol::MavMessage;
@@ -154,7 +154,7 @@ fn us(now: f64) -> u64 {
     (now * 1e6).round().max(0.0) as u64
 }
 
-impl VehicleLink {
+impl ProtocolMachine {
     /// HEARTBEAT.
     pub fn heartbeat(&self) -> MavMessage {
         let status = if self.flight.failsafe {

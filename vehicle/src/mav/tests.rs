@@ -18,7 +18,7 @@ const DT: f64 = 0.01;
 const GCS_PEER: PeerId = 1;
 
 pub(super) struct H {
-    v: VehicleLink,
+    v: ProtocolMachine,
     now: f64,
     snap: Snapshot,
     effects: Vec<Effect>,
@@ -41,7 +41,7 @@ impl H {
     }
 
     fn with(params: ParamStore) -> Self {
-        let mut v = VehicleLink::new(id(), params, 0.0);
+        let mut v = ProtocolMachine::new(id(), params, 0.0);
         v.set_persistence(Persistence::File);
         Self {
             v,

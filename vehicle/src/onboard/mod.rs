@@ -5,12 +5,12 @@
 //! for the driver, diagnostics). `heli-vehicle run` (run/fly.rs) is a thin driver around it;
 //! the record-and-replay test (onboard/replay_tests.rs) drives it with no driver at all.
 //!
-//! The core owns the protocol state machine ([`VehicleLink`]: modes, missions, parameters),
+//! The core owns the protocol state machine ([`ProtocolMachine`]: modes, missions, parameters),
 //! the [`Pilot`] (estimator, reference generator, controller), the health monitor, the
 //! plausibility checks and the metrics of the flight (ζ for telemetry). State lives once:
 //! - armed = the state machine's mode is not STANDBY ([`VehicleCore::armed`]); there is no
 //!   second flag;
-//! - the set-points live in the state machine ([`VehicleLink::target`]); the pilot's
+//! - the set-points live in the state machine ([`ProtocolMachine::target`]); the pilot's
 //!   reference generator is handed them at every control period ([`Pilot::fly`]) and nobody
 //!   reads them back from it.
 //!
@@ -32,7 +32,7 @@ use crate::control::registry::Gains;
 use crate::eval::metrics::{ErrorBasis, MetricsAccumulator, MetricsConfig, TickSignals};
 use crate::health::{Counters, Health, HealthMonitor};
 use crate::link::Inbound;
-use crate::mav::{Effect, Persistence, Snapshot, VehicleLink};
+use crate::mav::{Effect, Persistence, ProtocolMachine, Snapshot};
 use crate::pilot::Pilot;
 use crate::plant::monitor::Monitor;
 use crate::plant::{PlantError, PlantMeasurement};
@@ -80,7 +80,7 @@ fn flight_metrics() -> MetricsAccumulator {
 /// The vehicle: protocol state machine, pilot, health and plausibility, one value.
 #[derive(Debug)]
 pub struct VehicleCore {
-    protocol: VehicleLink,
+    protocol: ProtocolMachine,
     pilot: Pilot,
     hold_when_disarmed: bool,
     plausibility: Option<Monitor>,
@@ -107,7 +107,7 @@ impl VehicleCore {
     /// A vehicle in STANDBY at vehicle time 0, its pilot at rest at `first`.
     pub fn new(setup: Setup, first: &PlantMeasurement) -> anyhow::Result<Self> {
         let pilot = Pilot::new(setup.store.controller(), setup.store.gains().clone(), first)?;
-        let mut protocol = VehicleLink::new(setup.id, setup.store, 0.0);
+        let mut protocol = ProtocolMachine::new(setup.id, setup.store, 0.0);
         protocol.set_persistence(setup.persistence.clone());
         protocol.set_rest_elevation(setup.rest_elevation);
         protocol.set_signing_required(setup.signing);
@@ -139,7 +139,7 @@ impl VehicleCore {
     }
 
     /// The protocol state machine (read-only).
-    pub fn protocol(&self) -> &VehicleLink {
+    pub fn protocol(&self) -> &ProtocolMachine {
         &self.protocol
     }
 

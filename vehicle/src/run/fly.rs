@@ -40,8 +40,8 @@ pub struct Summary {
     pub ticks: u64,
 }
 
-/// What the driver works on: the core and what it cannot touch itself.
-struct Flight {
+/// The driver's state: the core and what it cannot touch itself (plant, link, parameter file).
+struct Driver {
     core: VehicleCore,
     plant: Box<dyn Plant>,
     link: Link,
@@ -167,7 +167,7 @@ pub async fn fly(
         ..parts.setup
     };
     let core = VehicleCore::new(setup, &first)?;
-    let mut f = Flight {
+    let mut f = Driver {
         core,
         plant,
         link: parts.link,
@@ -214,7 +214,7 @@ pub async fn fly(
     })
 }
 
-impl Flight {
+impl Driver {
     async fn control_tick(&mut self, now: f64, dt: f64, reanchored: u64) {
         let forgotten = self.link.take_forgotten();
         let input = Inputs {
