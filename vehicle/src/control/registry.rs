@@ -41,6 +41,13 @@ pub enum RegistryError {
 }
 
 /// Every tunable setting of the control system, as stored in a gains file (TOML).
+///
+/// Besides each controller's gains it holds what the controllers share: the decoupling
+/// autopilot's limits ([`AutopilotConfig`], capped at the profile's rotors by
+/// `eval::run::gains_for_profile`), the reference filter and the rate estimator. They are
+/// tuned and validated with the gains, stored in the same file, served as the same PARAM
+/// table and applied together ([`Effect::SetGains`](crate::mav::Effect::SetGains)), so they
+/// are one value; the name is what the files, docs and users call it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Gains {
