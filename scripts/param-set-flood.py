@@ -65,10 +65,15 @@ def main():
                 pass
             c.mav.param_set_send(1, 1, b"REF_WN", 2.0 + (i % 100) * 0.01, 9)
         dt = time.monotonic() - t0
-        got, end, after = 0, time.monotonic() + 3, None
+        got, end, after, beat = 0, time.monotonic() + 3, None, 0.0
         for _ in range(10_000_000):
             if time.monotonic() >= end:
                 break
+            # The kernel's drop counter reaches the vehicle with the next datagram that gets
+            # through: a ground station's heartbeat brings it (as a real one does at 1 Hz).
+            if time.monotonic() >= beat:
+                c.mav.heartbeat_send(6, 8, 0, 0, 0)
+                beat = time.monotonic() + 0.5
             m = c.recv_match(type=["PARAM_VALUE", "SYS_STATUS"], blocking=True, timeout=0.2)
             if m is None:
                 continue
