@@ -126,9 +126,7 @@ fn unsigned_heartbeats_do_not_hold_off_the_failsafe() {
 
 #[test]
 fn statustext_rate_limit_not_bypassed_by_varying_the_value() {
-    let mut h = H::new();
-    h.arm();
-    h.mode(FlightMode::Track);
+    let mut h = H::tracking();
     h.run(1.0, true);
     let mut texts_to_others = 0;
     let mut texts_total = 0;
@@ -295,16 +293,7 @@ fn preflight_storage_without_a_params_file_is_not_accepted() {
 #[test]
 fn param_value_is_sent_only_after_the_file_is_written() {
     let mut h = H::new();
-    let inbound = Inbound {
-        peer: GCS_PEER,
-        header: MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        },
-        message: InboundMessage::Known(param_set("REF_WN", 2.5)),
-        signed: false,
-    };
+    let inbound = gcs_inbound(InboundMessage::Known(param_set("REF_WN", 2.5)));
     let out = h.v.handle(&inbound, h.now, &h.snap);
     assert_eq!(count_id(&out, 22), 0, "PARAM_VALUE before the save");
     assert!(h.v.take_effects().contains(&Effect::SaveParams));
@@ -353,16 +342,7 @@ fn an_unusable_params_file_is_told_to_every_ground_station() {
 // ---------------------------------------------------------------- item 7: undefined types
 
 fn invalid(h: &mut H, message: MavMessage, value: u8) -> Vec<(Destination, Outbound)> {
-    let inbound = Inbound {
-        peer: GCS_PEER,
-        header: MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        },
-        message: InboundMessage::InvalidEnum { message, value },
-        signed: false,
-    };
+    let inbound = gcs_inbound(InboundMessage::InvalidEnum { message, value });
     h.v.handle(&inbound, h.now, &h.snap)
 }
 
@@ -431,9 +411,7 @@ fn mission_requests_with_an_undefined_mission_type_get_a_mission_ack() {
 
 #[test]
 fn envelope_change_leaves_no_active_target_outside_it() {
-    let mut h = H::new();
-    h.arm();
-    h.mode(FlightMode::Track);
+    let mut h = H::tracking();
     h.send(MavMessage::SET_ATTITUDE_TARGET(setpoint(30.0, 0.0)));
     assert!((h.v.target().0 - 30f64.to_radians()).abs() < 1e-6);
     let out = h.send(param_set("ENV_ELEV_MAX", 20.0));

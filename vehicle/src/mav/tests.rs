@@ -35,6 +35,20 @@ fn id() -> Identity {
     }
 }
 
+/// `message` from the ground station (GCS_PEER, 255/190, sequence 0) as the link delivers it.
+fn gcs_inbound(message: InboundMessage) -> Inbound {
+    Inbound {
+        peer: GCS_PEER,
+        header: MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: 0,
+        },
+        message,
+        signed: false,
+    }
+}
+
 impl H {
     fn new() -> Self {
         Self::with(ParamStore::default())
@@ -105,6 +119,14 @@ impl H {
         } else {
             Vec::new()
         }
+    }
+
+    /// Armed and in TRACK.
+    fn tracking() -> H {
+        let mut h = H::new();
+        h.arm();
+        assert_eq!(h.mode(FlightMode::Track), MavResult::MAV_RESULT_ACCEPTED);
+        h
     }
 
     fn send(&mut self, msg: MavMessage) -> Vec<(Destination, Outbound)> {
@@ -416,20 +438,11 @@ fn unknown_and_misaddressed_commands() {
         h.cmd(MavCmd::MAV_CMD_GET_HOME_POSITION, p1(0.0), 0),
         MavResult::MAV_RESULT_UNSUPPORTED
     );
-    let inbound = Inbound {
-        peer: GCS_PEER,
-        header: MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        },
-        message: InboundMessage::UnknownCommand {
-            command: 55555,
-            target_system: 1,
-            target_component: 1,
-        },
-        signed: false,
-    };
+    let inbound = gcs_inbound(InboundMessage::UnknownCommand {
+        command: 55555,
+        target_system: 1,
+        target_component: 1,
+    });
     let out = h.v.handle(&inbound, 0.0, &h.snap);
     assert_eq!(
         out,
@@ -669,9 +682,7 @@ fn setpoints_in_track_with_refusals_changing_nothing() {
 
 #[test]
 fn travel_setpoints_take_the_nearest_turn() {
-    let mut h = H::new();
-    h.arm();
-    h.mode(FlightMode::Track);
+    let mut h = H::tracking();
     h.snap.angles[2] = 4.0 * PI + 0.1; // two turns and a bit
     h.send(MavMessage::SET_ATTITUDE_TARGET(setpoint(0.0, -10.0)));
     let t = h.v.target().1;
@@ -1068,9 +1079,7 @@ fn mission_download_and_set_current() {
 
 #[test]
 fn gcs_loss_in_track_holds() {
-    let mut h = H::new();
-    h.arm();
-    h.mode(FlightMode::Track);
+    let mut h = H::tracking();
     h.run(10.0, true);
     assert_eq!(h.v.mode(), FlightMode::Track, "heartbeats keep TRACK");
     // Last heartbeat at t = 9 s; FS_GCS_TIMEOUT = 5 s.
