@@ -68,15 +68,16 @@ impl NamedValue {
     }
 }
 
-/// The adapted weights of the active controller in DEBUG_FLOAT_ARRAY messages.
-///
-/// Layout: the controller's weights concatenated axis by axis in [`WEIGHT_AXES`] order
-/// (elevation ε, travel ψ, pitch θ: the order the autopilot composes its loops, which is not
-/// the ε, θ, ψ order of angles elsewhere; each controller has its own count per axis and the
-/// messages do not carry the split), cut into chunks of [`WEIGHT_CHUNK`] floats. Chunk `k`
-/// (from 0) goes out with `array_id = k + 1` and name [`WEIGHTS_NAME`]; the last chunk is
-/// padded with zeros.
 pub mod weights {
+    //! The adapted weights of the active controller in DEBUG_FLOAT_ARRAY messages.
+    //!
+    //! Layout: the controller's weights concatenated axis by axis in [`WEIGHT_AXES`] order
+    //! (elevation ε, travel ψ, pitch θ: the order the autopilot composes its loops, which is not
+    //! the ε, θ, ψ order of angles elsewhere; each controller has its own count per axis and the
+    //! messages do not carry the split), cut into chunks of [`WEIGHT_CHUNK`] floats. Chunk `k`
+    //! (from 0) goes out with `array_id = k + 1` and name [`WEIGHTS_NAME`]; the last chunk is
+    //! padded with zeros.
+
     use super::DEBUG_FLOAT_ARRAY_DATA;
 
     /// The DEBUG_FLOAT_ARRAY name field.

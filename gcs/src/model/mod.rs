@@ -5,8 +5,8 @@
 //!
 //! - [`Gcs`]: the fleet (vehicles by system id), our heartbeat, the transactions in flight.
 //! - [`vehicle`]: one vehicle's connection, link quality, telemetry, parameters.
-//! - [`tx`], [`command_tx`], [`param_tx`], [`mission_tx`]: requests with acknowledgement,
-//!   retries and timeouts.
+//! - [`tx`], [`command_tx`], [`param_tx`], [`mission_tx`]: requests with acknowledgement; each
+//!   kind is an `Exchange`, and `tx::Retrying` gives every kind the same retries and timeouts.
 //! - [`requests`]: one-way messages (our heartbeat, setpoints).
 //! - [`metadata_tx`] and [`param_meta`]: the vehicle's parameter metadata (units, ranges,
 //!   descriptions), downloaded from it over MAVLink FTP (component information).

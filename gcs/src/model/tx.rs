@@ -1,9 +1,12 @@
 //! Transactions: a request to one vehicle that needs an answer (a command and its
 //! COMMAND_ACK, a parameter and its PARAM_VALUE, a mission transfer and its MISSION_ACK).
 //!
-//! Each kind is a small state machine behind [`Transaction`]: it says what to send first,
-//! reacts to the vehicle's messages, and on each tick retries or gives up. Time is the
-//! ground station's clock in seconds, passed in; nothing here reads a clock or a socket.
+//! Each kind is a small state machine, an [`Exchange`]: it says what to send first, what to
+//! send again when the answer is overdue, and reacts to the vehicle's messages. [`Retrying`]
+//! turns any exchange into a [`Transaction`] with the retry bookkeeping ([`Retrier`]: resend
+//! after `Retry::interval`, give up after `Retry::attempts` sends, count afresh on progress),
+//! written once for every kind. Time is the ground station's clock in seconds, passed in;
+//! nothing here reads a clock or a socket.
 
 use std::collections::BTreeMap;
 

@@ -4,8 +4,9 @@
 //! timestamps and tlog records).
 //!
 //! Receive pipeline for each frame of a datagram: framing ([`parse_datagram`]) → signing rule
-//! ([`admit`]) → peer table → addressing filter → decode check. Each drop is counted in
-//! [`LinkStats`] under the first rule that refused it.
+//! ([`admit_allowing`] with the role's unsigned allow-list) → `.tlog` record (only when a log
+//! is open) → peer table → for the vehicle: echo and addressing filter, decode check and
+//! repair. Each drop is counted in [`LinkStats`] under the first rule that refused it.
 
 use std::net::SocketAddr;
 use std::time::Instant;
