@@ -42,6 +42,10 @@ pub struct Args {
     /// Print the report as one JSON object instead of the table
     #[arg(long)]
     pub json: bool,
+    /// Instead of the report, print every flown (feasible) draw of every controller as JSON
+    /// lines: the draw's parameter factors, disturbances, outcome and end errors
+    #[arg(long)]
+    pub draws: bool,
 }
 
 /// Build the study the arguments ask for.
@@ -81,9 +85,18 @@ pub fn study(args: &Args) -> anyhow::Result<MonteCarlo> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mc = study(&args)?;
     let pb = progress_bar((mc.runs * mc.controllers.len()) as u64, "runs");
+    let mut stdout = std::io::stdout().lock();
+    if args.draws {
+        let flown = mc.fly(&|| pb.inc(1))?;
+        pb.finish_and_clear();
+        for f in mc.flown_draws(&flown) {
+            writeln!(stdout, "{}", serde_json::to_string(&f)?)?;
+        }
+        stdout.flush()?;
+        return Ok(());
+    }
     let report = mc.run(&|| pb.inc(1))?;
     pb.finish_and_clear();
-    let mut stdout = std::io::stdout().lock();
     if args.json {
         writeln!(stdout, "{}", serde_json::to_string(&report)?)?;
     } else {

@@ -52,6 +52,45 @@ pub struct It2AxisConfig {
     pub fou: f64,
     /// Rule table.
     pub rules: RuleTable,
+    /// An adapted gravity regressor beside the fuzzy weights (not in the paper; a structure
+    /// option of issue 7's ablation, docs/control.md §4.4). Absent: the paper's law.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<GravityTerm>,
+    /// Tune the reference error dynamics A of eq. 21 on their own (K_p = λ_A², K_d = 2λ_A,
+    /// λ_A a free gain `error_lambda`) instead of tying them to the backbone's λ. A tuner
+    /// option only: the law always uses `kp`, `kd` as given.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub free_error_dynamics: bool,
+}
+
+/// Which gravity regressor φ_g the law adds: v gains φ_g ŵ_g, adapted like a fuzzy weight,
+/// ŵ̇_g = −γ_g φ_g η̂ (P₂₁ e + P₂₂ ė), clipped to ±`weight_limit`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GravityRegressor {
+    /// φ_g = 1: a constant bias (the hover thrust at any one elevation).
+    Constant,
+    /// φ_g = cos ε: the gravity torque of eq. 1a, G cos ε (exact for the elevation axis).
+    Cos,
+}
+
+/// The gravity term of an axis law.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GravityTerm {
+    /// φ_g.
+    pub regressor: GravityRegressor,
+    /// Adaptation gain γ_g > 0 (its own: Γ is per fuzzy level).
+    pub gamma: f64,
+}
+
+impl GravityTerm {
+    fn phi(&self, elevation: f64) -> f64 {
+        match self.regressor {
+            GravityRegressor::Constant => 1.0,
+            GravityRegressor::Cos => elevation.cos(),
+        }
+    }
 }
 
 /// The error membership centres of Section 4.1, rad.
@@ -59,6 +98,10 @@ pub const PAPER_ERROR_CENTRES: [f64; 5] = [-1e-2, -5e-3, 0.0, 5e-3, 1e-2];
 
 fn enabled() -> bool {
     true
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 const GAMMA_EPS_PSI: [f64; 7] = [0.75, 0.5, 0.3, 0.2, 0.3, 0.5, 0.75];
@@ -87,6 +130,8 @@ impl It2AxisConfig {
             rate_centres: [-2.0, -0.5, 0.0, 0.5, 2.0],
             fou: 0.3,
             rules: RuleTable::Full,
+            gravity: None,
+            free_error_dynamics: false,
         }
     }
 
@@ -137,6 +182,14 @@ impl It2AxisConfig {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{name} must be finite and > 0, got {v}"));
             }
+        }
+        if let Some(g) = self.gravity
+            && !(g.gamma.is_finite() && g.gamma > 0.0)
+        {
+            return Err(format!(
+                "gravity.gamma must be finite and > 0, got {}",
+                g.gamma
+            ));
         }
         if !self.gamma.iter().all(|g| g.is_finite() && *g >= 0.0) {
             return Err(format!(
@@ -247,6 +300,12 @@ impl Tunable for It2Config {
                 0.1,
                 100.0,
             ));
+            if a.free_error_dynamics {
+                out.push(g("error_lambda", a.kp.sqrt(), 0.1, 50.0));
+            }
+            if let Some(grav) = a.gravity {
+                out.push(g("gravity_gamma", grav.gamma, 1e-3, 1e3));
+            }
         }
         if self.is_type2() {
             let fou = self.elevation.fou;
@@ -263,19 +322,28 @@ impl Tunable for It2Config {
 
     fn set_free_gains(&mut self, values: &[f64]) {
         let type2 = self.is_type2();
-        for (a, v) in [&mut self.elevation, &mut self.pitch, &mut self.travel]
-            .into_iter()
-            .zip(values.chunks_exact(5))
-        {
-            a.k = v[0];
-            a.lambda = v[1];
-            a.kp = v[1] * v[1];
-            a.kd = 2.0 * v[1];
-            a.gamma_scale = v[2];
-            a.q[1] = a.q[0] * v[3];
-            a.error_centres = PAPER_ERROR_CENTRES.map(|c| c * v[4]);
+        let mut v = values.iter().copied();
+        for a in [&mut self.elevation, &mut self.pitch, &mut self.travel] {
+            let mut next = |old: f64| v.next().unwrap_or(old);
+            a.k = next(a.k);
+            a.lambda = next(a.lambda);
+            a.gamma_scale = next(a.gamma_scale);
+            let ratio = next(a.q[1] / a.q[0]);
+            a.q[1] = a.q[0] * ratio;
+            let scale = next(a.error_centres[4] / PAPER_ERROR_CENTRES[4]);
+            a.error_centres = PAPER_ERROR_CENTRES.map(|c| c * scale);
+            let error_lambda = if a.free_error_dynamics {
+                next(a.kp.sqrt())
+            } else {
+                a.lambda
+            };
+            a.kp = error_lambda * error_lambda;
+            a.kd = 2.0 * error_lambda;
+            if let Some(g) = a.gravity.as_mut() {
+                g.gamma = next(g.gamma);
+            }
         }
-        if let (true, Some(&fou)) = (type2, values.get(15)) {
+        if let (true, Some(fou)) = (type2, v.next()) {
             for a in [&mut self.elevation, &mut self.pitch, &mut self.travel] {
                 a.fou = fou;
             }
@@ -295,6 +363,9 @@ pub struct It2Law {
     weight_limit: f64,
     freeze_when_saturated: bool,
     fuzzy: FuzzySystem,
+    /// Fuzzy consequents (the rule table's outputs); with a gravity term its weight follows.
+    rules: usize,
+    gravity: Option<GravityTerm>,
     weights: Vec<f64>,
     /// The weights before the last adaptation step (for the saturation freeze).
     previous: Vec<f64>,
@@ -307,8 +378,8 @@ impl It2Law {
         cfg.validate()?;
         let p = lyapunov::solve_error_dynamics(cfg.kp, cfg.kd, cfg.q)
             .ok_or_else(|| format!("no Lyapunov solution for kp={} kd={}", cfg.kp, cfg.kd))?;
-        let n = cfg.rules.outputs();
-        let gamma = (0..n)
+        let rules = cfg.rules.outputs();
+        let mut gamma: Vec<f64> = (0..rules)
             .map(|k| {
                 let level = match cfg.rules {
                     RuleTable::Diagonal => k,
@@ -317,6 +388,8 @@ impl It2Law {
                 cfg.gamma[level] * cfg.gamma_scale
             })
             .collect();
+        gamma.extend(cfg.gravity.map(|g| g.gamma));
+        let n = gamma.len();
         Ok(Self {
             k: cfg.k,
             lambda: cfg.lambda,
@@ -327,13 +400,15 @@ impl It2Law {
             weight_limit: cfg.weight_limit,
             freeze_when_saturated: cfg.freeze_when_saturated,
             fuzzy: cfg.fuzzy(),
+            rules,
+            gravity: cfg.gravity,
             weights: vec![0.0; n],
             previous: vec![0.0; n],
             phi: vec![0.0; n],
         })
     }
 
-    /// The regressor Φ̂ computed at the last update.
+    /// The regressor Φ̂ computed at the last update (with a gravity term, φ_g last).
     pub fn regressor(&self) -> &[f64] {
         &self.phi
     }
@@ -349,7 +424,11 @@ impl AxisLaw for It2Law {
             // Leave the weights untouched; the autopilot substitutes its safe output.
             return f64::NAN;
         }
-        self.fuzzy.regressor(input.e, input.de, &mut self.phi);
+        self.fuzzy
+            .regressor(input.e, input.de, &mut self.phi[..self.rules]);
+        if let Some(g) = self.gravity {
+            self.phi[self.rules] = g.phi(input.elevation);
+        }
         // Eq. (19): the output uses the weights before this period's adaptation step.
         let fuzzy: f64 = self.phi.iter().zip(&self.weights).map(|(p, w)| p * w).sum();
         // Eq. (20), explicit Euler over one control period, then clipping.
@@ -385,11 +464,13 @@ impl AxisLaw for It2Law {
     }
 
     fn preset(&mut self, input: &AxisInput, value: f64) {
-        // Φ̂ sums to one, so equal weights c give a fuzzy output of exactly c.
+        // Φ̂ sums to one, so equal weights c give a fuzzy output of exactly c (a gravity
+        // weight starts from zero).
         let c = value - self.backbone(input);
         if c.is_finite() {
             let lim = self.weight_limit;
-            self.weights
+            self.weights.iter_mut().for_each(|w| *w = 0.0);
+            self.weights[..self.rules]
                 .iter_mut()
                 .for_each(|w| *w = c.clamp(-lim, lim));
         }
@@ -480,5 +561,94 @@ mod tests {
         let i = input(0.004, 0.3);
         law.preset(&i, 3.5);
         assert!((law.update(&i, 0.0) - 3.5).abs() < 1e-12);
+    }
+
+    fn with_gravity(regressor: GravityRegressor) -> It2AxisConfig {
+        It2AxisConfig {
+            gravity: Some(GravityTerm {
+                regressor,
+                gamma: 2.0,
+            }),
+            ..It2AxisConfig::elevation()
+        }
+    }
+
+    #[test]
+    fn gravity_weight_adapts_against_the_error_and_scales_with_cos_elevation() {
+        let mut law = It2Law::new(&with_gravity(GravityRegressor::Cos)).unwrap();
+        let low = AxisInput {
+            elevation: 0.5,
+            ..input(-0.02, 0.0)
+        };
+        // Zero weights: the PD backbone alone.
+        let v0 = law.update(&low, 0.01);
+        assert!((v0 - (-25.0 * (2.0 * -0.02))).abs() < 1e-12);
+        assert!((law.regressor()[25] - 0.5_f64.cos()).abs() < 1e-15);
+        for _ in 0..10 {
+            law.update(&low, 0.01);
+        }
+        let w = law.weights();
+        assert_eq!(w.len(), 26);
+        assert!(w[25] > 0.0, "gravity weight {w:?}");
+        // Its contribution is φ_g ŵ_g: the output exceeds the fuzzy part plus the backbone by it.
+        let phi: Vec<f64> = law.regressor().to_vec();
+        let fuzzy: f64 = phi[..25].iter().zip(&w[..25]).map(|(p, w)| p * w).sum();
+        let v = law.update(&low, 0.0);
+        assert!((v - (fuzzy + 0.5_f64.cos() * w[25] + v0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn constant_gravity_regressor_and_preset_with_a_gravity_weight() {
+        let mut law = It2Law::new(&with_gravity(GravityRegressor::Constant)).unwrap();
+        let i = AxisInput {
+            elevation: 1.0,
+            ..input(0.004, 0.3)
+        };
+        law.preset(&i, 3.5);
+        assert!((law.update(&i, 0.0) - 3.5).abs() < 1e-12);
+        assert!((law.regressor()[25] - 1.0).abs() < f64::EPSILON);
+        let bad = It2AxisConfig {
+            gravity: Some(GravityTerm {
+                regressor: GravityRegressor::Cos,
+                gamma: -1.0,
+            }),
+            ..It2AxisConfig::elevation()
+        };
+        assert!(bad.validate().unwrap_err().contains("gravity.gamma"));
+    }
+
+    #[test]
+    fn structure_options_add_their_free_gains_and_round_trip() {
+        let base = It2Config::default();
+        assert_eq!(base.free_gains().len(), 16);
+        let mut c = base.clone();
+        c.elevation = with_gravity(GravityRegressor::Cos);
+        for a in [&mut c.elevation, &mut c.pitch, &mut c.travel] {
+            a.free_error_dynamics = true;
+            a.kp = 9.0;
+            a.kd = 6.0;
+        }
+        let free = c.free_gains();
+        let names: Vec<&str> = free.iter().map(|g| g.name.as_str()).collect();
+        assert_eq!(free.len(), 16 + 3 + 1);
+        assert!(names.contains(&"elevation.gravity_gamma"));
+        assert!(names.contains(&"travel.error_lambda"));
+        let mut values: Vec<f64> = free.iter().map(|g| g.value).collect();
+        let at = names
+            .iter()
+            .position(|n| *n == "pitch.error_lambda")
+            .unwrap();
+        values[at] = 4.0;
+        c.set_free_gains(&values);
+        // A's gains follow λ_A, not the backbone's λ.
+        assert!((c.pitch.kp - 16.0).abs() < 1e-12 && (c.pitch.kd - 8.0).abs() < 1e-12);
+        assert!((c.travel.kp - 9.0).abs() < 1e-12);
+        assert!((c.elevation.gravity.unwrap().gamma - 2.0).abs() < 1e-12);
+        // Both options survive a gains file; absent, they are not written at all.
+        let text = toml::to_string(&c).unwrap();
+        let back: It2Config = toml::from_str(&text).unwrap();
+        assert_eq!(back, c);
+        let plain = toml::to_string(&base).unwrap();
+        assert!(!plain.contains("gravity") && !plain.contains("free_error_dynamics"));
     }
 }

@@ -95,6 +95,11 @@ pub struct Summary {
     /// Feasible runs that stayed stable (converged or offset: the pitch never beyond its
     /// bound, every error of the last second within the stable band).
     pub stable_feasible: usize,
+    /// Draws that hold their trim but fail only the reference test (flown, not counted in
+    /// `feasible_runs`): the plant cannot follow the flight reference within the envelope.
+    pub reference_limited_runs: usize,
+    /// Of those, the runs that stayed stable.
+    pub reference_limited_stable: usize,
     /// stable_feasible / feasible_runs (0 without feasible runs).
     pub stable_share: f64,
     /// Feasible runs per [`Outcome`].
@@ -149,6 +154,9 @@ pub struct InfeasibleCounts {
     pub pitch: usize,
     /// Cannot lift off the table.
     pub lift_off: usize,
+    /// Holds the trim but cannot follow the flight reference within the envelope (flown,
+    /// counted apart).
+    pub reference: usize,
 }
 
 impl InfeasibleCounts {
@@ -161,12 +169,14 @@ impl InfeasibleCounts {
             limits: n(|r| r.limits),
             pitch: n(|r| r.pitch),
             lift_off: n(|r| r.lift_off),
+            reference: n(|r| r.reference),
         }
     }
 }
 
 /// The flown study: per draw its feasibility, per controller and draw the metrics (`None` for
-/// an infeasible draw, which is not flown).
+/// a draw whose trim is infeasible, which is not flown; a draw failing only the reference
+/// test is flown).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Flown {
     /// Why each draw is infeasible (all false: feasible).
@@ -278,7 +288,10 @@ impl MonteCarlo {
     /// The flight envelope of this study's profile and autopilot.
     pub fn envelope(&self) -> Envelope {
         let g = gains_for_profile(&self.gains, &self.profile);
-        Envelope::of(&self.profile, &g.autopilot)
+        Envelope {
+            travel_acc: g.reference.limits.map(|l| l.travel_acc),
+            ..Envelope::of(&self.profile, &g.autopilot)
+        }
     }
 
     /// Whether draw `d` is feasible (its plant with the scenario's factors, its disturbances
@@ -319,7 +332,7 @@ impl MonteCarlo {
             .into_par_iter()
             .map(|k| {
                 let (c, i) = (k / n, k % n);
-                if feasible[i].any() {
+                if feasible[i].at_trim() {
                     progress();
                     return Ok(None);
                 }
@@ -347,7 +360,7 @@ impl MonteCarlo {
             .controllers
             .iter()
             .zip(&flown.metrics)
-            .map(|(name, ms)| summarise(name, ms))
+            .map(|(name, ms)| summarise(name, ms, &flown.feasibility))
             .collect();
         Ok(Report {
             runs: self.runs,
@@ -362,9 +375,101 @@ impl MonteCarlo {
     }
 }
 
-/// One controller's summary over its draws (`None`: infeasible, not flown).
-pub fn summarise(controller: &str, ms: &[Option<Metrics>]) -> Summary {
-    let flown: Vec<&Metrics> = ms.iter().flatten().collect();
+/// One flown (feasible) draw of one controller, with what the draw was (for finding what the
+/// failures have in common: `montecarlo --draws`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FlownDraw {
+    /// Controller.
+    pub controller: String,
+    /// Draw index.
+    pub draw: usize,
+    /// Its class.
+    pub outcome: Outcome,
+    /// Factors on M_h, M_w, L_a, L_w, L_h, J_ε, J_θ, J_ψ (draw / nominal).
+    pub factors: [f64; 8],
+    /// Gravity torque G of the draw's plant, N·m.
+    pub gravity_torque: f64,
+    /// Hover thrust −G / L_a of the draw's plant, N.
+    pub hover_thrust: f64,
+    /// Onset, s, and magnitude, rad/s², of the random steps on travel, elevation, pitch.
+    pub disturbances: Vec<(f64, f64)>,
+    /// Largest |e| of ε, θ, ψ over the last second, rad.
+    pub last_second_error: [f64; 3],
+    /// The draw fails only the reference test (not counted as feasible).
+    pub reference_limited: bool,
+    /// The pitch left its bound at some moment.
+    pub pitch_exceeded: bool,
+    /// Faults reported.
+    pub faults: u32,
+}
+
+impl MonteCarlo {
+    /// Every flown (feasible) draw of `flown` with its outcome, controller by controller.
+    pub fn flown_draws(&self, flown: &Flown) -> Vec<FlownDraw> {
+        let n = &self.nominal;
+        let mut out = Vec::new();
+        for (c, ms) in self.controllers.iter().zip(&flown.metrics) {
+            for (i, m) in ms.iter().enumerate() {
+                let Some(m) = m else { continue };
+                let outcome = Outcome::of(m);
+                let d = draw(
+                    self.seed,
+                    i as u64,
+                    self.spread,
+                    self.disturbance,
+                    n,
+                    self.scenario.duration,
+                );
+                let p = self.scenario.plant_params(&d.params);
+                let q = &d.params;
+                out.push(FlownDraw {
+                    controller: c.clone(),
+                    draw: i,
+                    outcome,
+                    factors: [
+                        q.m_h / n.m_h,
+                        q.m_w / n.m_w,
+                        q.l_a / n.l_a,
+                        q.l_w / n.l_w,
+                        q.l_h / n.l_h,
+                        q.j_elevation / n.j_elevation,
+                        q.j_pitch / n.j_pitch,
+                        q.j_travel / n.j_travel,
+                    ],
+                    gravity_torque: p.gravity_torque(),
+                    hover_thrust: p.hover_thrust(),
+                    disturbances: d
+                        .disturbances
+                        .iter()
+                        .map(|x| match x.kind {
+                            DisturbanceKind::Acceleration { magnitude, .. }
+                            | DisturbanceKind::Displacement { magnitude } => (x.t, magnitude),
+                        })
+                        .collect(),
+                    last_second_error: m.last_second_error,
+                    reference_limited: flown.feasibility[i].reference,
+                    pitch_exceeded: m.pitch_exceeded,
+                    faults: m.faults,
+                });
+            }
+        }
+        out
+    }
+}
+
+/// One controller's summary over its draws (`None`: infeasible at trim, not flown), with each
+/// draw's feasibility.
+pub fn summarise(controller: &str, ms: &[Option<Metrics>], why: &[Infeasible]) -> Summary {
+    let select = |limited: bool| -> Vec<&Metrics> {
+        ms.iter()
+            .zip(why)
+            .filter(|(_, w)| !w.at_trim() && w.reference == limited)
+            .filter_map(|(m, _)| m.as_ref())
+            .collect()
+    };
+    let flown = select(false);
+    let limited = select(true);
+    let stable = |m: &&Metrics| matches!(Outcome::of(m), Outcome::Converged | Outcome::Offset);
     let count = |o: Outcome| flown.iter().filter(|m| Outcome::of(m) == o).count();
     let (converged, offset) = (count(Outcome::Converged), count(Outcome::Offset));
     let stable_feasible = converged + offset;
@@ -378,6 +483,8 @@ pub fn summarise(controller: &str, ms: &[Option<Metrics>]) -> Summary {
         } else {
             stable_feasible as f64 / flown.len() as f64
         },
+        reference_limited_runs: limited.len(),
+        reference_limited_stable: limited.iter().filter(|m| stable(m)).count(),
         converged,
         offset,
         envelope_recovered: count(Outcome::EnvelopeRecovered),
@@ -407,11 +514,20 @@ pub fn render(r: &Report) -> String {
     );
     let inf = &r.infeasible;
     out.push_str(&format!(
-        "  infeasible draws (not flown): {} of {} (trim v1 below margin {}, limits {}, pitch {}, lift-off {})\n",
-        inf.total, r.runs, inf.v1, inf.limits, inf.pitch, inf.lift_off
+        "  infeasible draws: {} of {} (at trim, not flown: v1 below margin {}, limits {}, pitch {}, lift-off {}; \
+         beyond the flight reference only, flown apart: {})\n",
+        inf.total,
+        r.runs,
+        inf.v1,
+        inf.limits,
+        inf.pitch,
+        inf.lift_off,
+        r.controllers
+            .first()
+            .map_or(0, |s| s.reference_limited_runs)
     ));
     out.push_str(&format!(
-        "  {:<10} {:>8} {:>8} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
+        "  {:<10} {:>8} {:>8} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>11}\n",
         "controller",
         "feasible",
         "stable",
@@ -424,11 +540,12 @@ pub fn render(r: &Report) -> String {
         "ζ_e p95",
         "ζ_c p5",
         "ζ_c p50",
-        "ζ_c p95"
+        "ζ_c p95",
+        "beyond ref."
     ));
     for s in &r.controllers {
         out.push_str(&format!(
-            "  {:<10} {:>8} {:>7.1}% {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
+            "  {:<10} {:>8} {:>7.1}% {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>11}\n",
             s.controller,
             s.feasible_runs,
             s.stable_share * 100.0,
@@ -442,10 +559,14 @@ pub fn render(r: &Report) -> String {
             o(s.zeta_c.p5),
             o(s.zeta_c.p50),
             o(s.zeta_c.p95),
+            format!(
+                "{}/{}",
+                s.reference_limited_stable, s.reference_limited_runs
+            ),
         ));
     }
     out.push_str(
-        "  stable = converged + offset, as a share of the feasible runs; env.rec. = pitch beyond its bound, then recovered.\n  ζ_e rad²·s, ζ_c N²·s (eq. 31); percentiles over the feasible runs whose ζ stayed finite.\n",
+        "  stable = converged + offset, as a share of the feasible runs; env.rec. = pitch beyond its bound, then recovered.\n  ζ_e rad²·s, ζ_c N²·s (eq. 31); percentiles over the feasible runs whose ζ stayed finite.\n  beyond ref. = stable / flown of the draws that hold their trim but cannot follow the flight reference within the pitch envelope (not in the share).\n",
     );
     out
 }
@@ -554,7 +675,7 @@ mod tests {
         assert!(infeasible > 0 && infeasible < 40, "{infeasible}");
         for (i, why) in flown.feasibility.iter().enumerate() {
             for c in &flown.metrics {
-                assert_eq!(c[i].is_none(), why.any(), "draw {i}");
+                assert_eq!(c[i].is_none(), why.at_trim(), "draw {i}");
             }
             let d = draw(
                 mc.seed,
@@ -571,6 +692,16 @@ mod tests {
         let r = mc.run(&|| {}).unwrap();
         assert_eq!(r.infeasible.total, infeasible);
         assert_eq!(r.controllers[0].feasible_runs, 40 - infeasible);
+        // The flight reference's travel limit rules out some plants that hold their trim;
+        // those are flown and counted apart.
+        let limited = flown
+            .feasibility
+            .iter()
+            .filter(|w| w.reference && !w.at_trim())
+            .count();
+        assert!(limited > 0, "{:?}", r.infeasible);
+        assert_eq!(r.controllers[0].reference_limited_runs, limited);
+        assert!(r.controllers[0].reference_limited_stable <= limited);
     }
 
     #[test]

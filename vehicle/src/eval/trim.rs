@@ -85,11 +85,23 @@ pub struct Infeasible {
     pub pitch: bool,
     /// The rotors cannot lift the helicopter off the table it starts on.
     pub lift_off: bool,
+    /// The trim holds, but following the flight reference's largest travel acceleration
+    /// against the travel disturbance needs a pitch beyond its share of the envelope at the
+    /// trim thrust: the plant cannot fly the reference it is given (it was derived from the
+    /// nominal plant). Such a draw is still flown, but counted apart.
+    #[serde(default)]
+    pub reference: bool,
 }
 
 impl Infeasible {
     /// Whether any reason holds.
     pub fn any(&self) -> bool {
+        self.at_trim() || self.reference
+    }
+
+    /// Whether a reason other than [`Infeasible::reference`] holds: the set-point itself
+    /// cannot be held.
+    pub fn at_trim(&self) -> bool {
         self.v1 || self.limits || self.pitch || self.lift_off
     }
 }
@@ -105,6 +117,10 @@ pub struct Envelope {
     pub pitch: f64,
     /// Elevation of the table the helicopter starts on, if it starts on one, rad.
     pub table: Option<f64>,
+    /// The largest travel acceleration the reference asks for, rad/s² (the flight
+    /// reference's limit); `None` for the paper's unlimited reference (no reference test:
+    /// its 1 rad step asks more than the nominal plant can give).
+    pub travel_acc: Option<f64>,
 }
 
 impl Envelope {
@@ -120,6 +136,7 @@ impl Envelope {
             table: stops
                 .filter(|s| profile.initial[0] <= s.elevation_min + 1e-9)
                 .map(|s| s.elevation_min),
+            travel_acc: None,
         }
     }
 }
@@ -141,7 +158,10 @@ pub fn persistent_disturbance(scenario: &Scenario) -> [f64; 3] {
 
 /// Classify plant `p` flying `scenario` in `envelope`: trim at every set-point of the scenario,
 /// with and without its persistent disturbances (they start part-way through the run), and,
-/// where the helicopter starts on a table, lift-off from it within the limits.
+/// where the helicopter starts on a table, lift-off from it within the limits. With a
+/// reference travel acceleration a, also the reference test: at every such trim the pitch
+/// atan(J_ψ (a + |d_ψ|) / (L_a v1 cos ε)) that the reference's acceleration on top of the
+/// disturbance needs (eqs 1b, 2, 6) must stay within the pitch share of the envelope.
 pub fn feasibility(p: &HeliParams, scenario: &Scenario, env: &Envelope, m: &Margins) -> Infeasible {
     let d = persistent_disturbance(scenario);
     let within = |v: f64, lo: f64, hi: f64| {
@@ -168,6 +188,11 @@ pub fn feasibility(p: &HeliParams, scenario: &Scenario, env: &Envelope, m: &Marg
             let signals_ok = [t.v1, t.v2, t.u2].iter().all(|&v| within(v, -sig, sig));
             why.limits |= !(forces_ok && signals_ok);
             why.pitch |= t.pitch.is_nan() || t.pitch.abs() > m.pitch_share * env.pitch;
+            if let Some(a) = env.travel_acc {
+                let v2 = p.j_travel * (a + dist[2].abs()) / p.l_a;
+                let pitch = (v2 / (t.v1 * step.elevation.cos())).atan();
+                why.reference |= !(t.v1 > 0.0 && pitch <= m.pitch_share * env.pitch);
+            }
         }
     }
     if let Some(table) = env.table {
@@ -266,5 +291,26 @@ mod tests {
         });
         let why = feasibility(&HeliParams::default(), &s, &rig(), &Margins::default());
         assert!(why.pitch && !why.v1, "{why:?}");
+    }
+
+    #[test]
+    fn a_light_plant_that_cannot_follow_the_flight_reference_fails_only_the_reference_test() {
+        // Paper profile, a flight reference of ψ̈ ≤ 3.1 rad/s²: the nominal plant needs
+        // atan(1.568 · 3.1 / (4.41 · cos 0.3)) = 0.86 rad ≤ 0.9 · 1.2; a counterweight 15 %
+        // lighter leaves G = −1.10 N·m, 1.67 N of hover thrust, and needs 1.25 rad.
+        let env = Envelope {
+            travel_acc: Some(3.1),
+            ..paper()
+        };
+        let m = Margins::default();
+        assert!(!feasibility(&HeliParams::default(), &nominal(), &env, &m).any());
+        let light = HeliParams {
+            m_w: 1.87 * 0.85,
+            ..HeliParams::default()
+        };
+        let why = feasibility(&light, &nominal(), &env, &m);
+        assert!(why.reference && !why.at_trim() && why.any(), "{why:?}");
+        // Without a reference limit (the paper's reference) there is no such test.
+        assert!(!feasibility(&light, &nominal(), &paper(), &m).any());
     }
 }
