@@ -705,6 +705,22 @@ mod tests {
     }
 
     #[test]
+    fn flown_draws_list_every_flown_run_with_its_draw() {
+        let mc = study(8);
+        let flown = mc.fly(&|| {}).unwrap();
+        let listed = mc.flown_draws(&flown);
+        let runs: usize = flown.metrics.iter().flatten().flatten().count();
+        assert_eq!(listed.len(), runs);
+        for d in &listed {
+            assert!(d.factors.iter().all(|f| (0.8..=1.2).contains(f)), "{d:?}");
+            assert_eq!(d.disturbances.len(), 3);
+            let m = flown.metrics[usize::from(d.controller == "t1")][d.draw].unwrap();
+            assert_eq!(d.outcome, Outcome::of(&m));
+            assert_eq!(d.reference_limited, flown.feasibility[d.draw].reference);
+        }
+    }
+
+    #[test]
     fn bad_settings_are_refused_with_the_value() {
         let mut mc = study(1);
         mc.spread = 1.5;
