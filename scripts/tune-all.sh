@@ -11,7 +11,7 @@
 # Then scripts/median-seed.py writes vehicle/gains/<profile>.toml with, per controller, the
 # gains of the seed whose validation objective is the median over the seeds.
 #
-#   PER_GAIN  evaluations per free gain (effort rule)            [60]
+#   PER_GAIN  evaluations per free gain (effort rule)            [15]
 #   SEEDS     tuning seeds                                       [1 2 3 4 5]
 #   PROFILES  profiles                                           [paper rig]
 #   CONTROLLERS controllers, in tuning order                     [it2 t1 pid adaptive asmc lqr]
@@ -19,10 +19,11 @@
 #   RESUME=1  start each seed from its existing seed file (to tune CONTROLLERS into it; the
 #             same result as one chained run, since a search only changes its own gains)
 #
-# PER_GAIN=60 SEEDS="1 2 3 4 5" is what the checked-in files were made with (docs/control.md §8).
+# The defaults (PER_GAIN=15, seeds 1-5) are what the checked-in files were made with
+# (docs/control.md §8: 60 per gain did not fit the shared machine for five seeds).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PER_GAIN=${PER_GAIN:-60}
+PER_GAIN=${PER_GAIN:-15}
 SEEDS=${SEEDS:-1 2 3 4 5}
 PROFILES=${PROFILES:-paper rig}
 CONTROLLERS=${CONTROLLERS:-it2 t1 pid adaptive asmc lqr}
