@@ -13,7 +13,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use heli_sim::{HeliParams, Profile, Scenario};
-use heli_vehicle::control::registry::Gains;
+use heli_vehicle::control::registry::{ControllerKind, Gains};
 use heli_vehicle::eval::run::gains_for_profile;
 use heli_vehicle::onboard::scheduled::Scheduled;
 use heli_vehicle::plant::hil::{HilConfig, HilPlant, encoders_of};
@@ -34,7 +34,7 @@ impl<P: Plant + 'static> Loop<P> {
         let m = plant.measure();
         let schedule = heli_vehicle::eval::run::schedule(scenario);
         let gains = gains_for_profile(&Gains::tuned(&profile.name).unwrap_or_default(), profile);
-        let flight = Scheduled::new("it2", gains, schedule, &m, scenario.duration)
+        let flight = Scheduled::new(ControllerKind::It2, gains, schedule, &m, scenario.duration)
             .expect("controller builds");
         plant.set_armed(true);
         Self { plant, flight }

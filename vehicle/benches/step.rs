@@ -23,7 +23,7 @@ use heli_protocol::dialect::{
 };
 use heli_protocol::{FlightMode, MavHeader, MavMessage};
 use heli_sim::{HeliParams, Profile, Scenario};
-use heli_vehicle::control::registry::{CONTROLLERS, Gains};
+use heli_vehicle::control::registry::{ControllerKind, Gains};
 use heli_vehicle::eval::run::gains_for_profile;
 use heli_vehicle::eval::{RunSpec, run};
 use heli_vehicle::link::{Inbound, InboundMessage};
@@ -54,7 +54,7 @@ struct Episode {
 }
 
 impl Episode {
-    fn new(controller: &str, profile: &Profile) -> Self {
+    fn new(controller: ControllerKind, profile: &Profile) -> Self {
         let scenario = Scenario::builtin("nominal").expect("built-in scenario");
         let mut plant =
             SimPlant::for_scenario(profile, &scenario, &HeliParams::default(), 0).expect("plant");
@@ -85,9 +85,9 @@ impl Episode {
 fn bench_profile(c: &mut Criterion, group: &str, profile: &Profile) {
     let mut g = c.benchmark_group(group);
     // Plant alone: replay it2's commands of one nominal run from the same start.
-    let mut rec = Episode::new("it2", profile);
+    let mut rec = Episode::new(ControllerKind::It2, profile);
     let commands: Vec<(f64, f64)> = (0..TICKS).map(|_| rec.step()).collect();
-    let start = Episode::new("it2", profile).plant;
+    let start = Episode::new(ControllerKind::It2, profile).plant;
     let mut plant = start.clone();
     let mut k = 0;
     g.bench_function("plant", |b| {
@@ -102,12 +102,12 @@ fn bench_profile(c: &mut Criterion, group: &str, profile: &Profile) {
             black_box(plant.measure())
         })
     });
-    for name in CONTROLLERS {
-        let mut ep = Episode::new(name, profile);
-        g.bench_function(BenchmarkId::new("closed_loop", name), |b| {
+    for kind in ControllerKind::ALL {
+        let mut ep = Episode::new(kind, profile);
+        g.bench_function(BenchmarkId::new("closed_loop", kind.name()), |b| {
             b.iter(|| {
                 if ep.k == TICKS {
-                    ep = Episode::new(name, profile);
+                    ep = Episode::new(kind, profile);
                 }
                 black_box(ep.step())
             })
@@ -132,9 +132,9 @@ fn runs(c: &mut Criterion) {
     let mut g = c.benchmark_group("run_10s");
     g.throughput(Throughput::Elements(TICKS as u64));
     g.sample_size(20);
-    for name in CONTROLLERS {
-        g.bench_function(*name, |b| {
-            b.iter(|| run(&RunSpec::new(&scenario, &profile, name, &g0)).expect("run"))
+    for kind in ControllerKind::ALL {
+        g.bench_function(kind.name(), |b| {
+            b.iter(|| run(&RunSpec::new(&scenario, &profile, kind, &g0)).expect("run"))
         });
     }
     g.finish();
@@ -258,11 +258,11 @@ impl Vehicle {
 fn vehicle(c: &mut Criterion) {
     let profile = Profile::builtin("paper").expect("built-in profile");
     let mut g = c.benchmark_group("vehicle_paper");
-    let mut ep = Episode::new("it2", &profile);
+    let mut ep = Episode::new(ControllerKind::It2, &profile);
     g.bench_function("pilot_path", |b| {
         b.iter(|| {
             if ep.k == TICKS {
-                ep = Episode::new("it2", &profile);
+                ep = Episode::new(ControllerKind::It2, &profile);
             }
             black_box(ep.step())
         })

@@ -6,7 +6,7 @@
 
 use crate::control::estimator::RateEstimator;
 use crate::control::reference::ReferenceGenerator;
-use crate::control::registry::{self, Gains, RegistryError};
+use crate::control::registry::{self, ControllerKind, Gains, RegistryError};
 use crate::control::{Controller, Observation, Output, Reference};
 use crate::plant::PlantMeasurement;
 
@@ -15,6 +15,7 @@ pub struct Pilot {
     gains: Gains,
     estimator: RateEstimator,
     reference: ReferenceGenerator,
+    kind: ControllerKind,
     controller: Box<dyn Controller>,
     last: Output,
     last_obs: Observation,
@@ -23,25 +24,26 @@ pub struct Pilot {
 impl std::fmt::Debug for Pilot {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Pilot")
-            .field("controller", &self.controller.name())
+            .field("controller", &self.kind)
             .field("target", &self.reference.target())
             .finish()
     }
 }
 
 impl Pilot {
-    /// A pilot flying `controller`, at rest at the first measurement with the references
-    /// on the measured elevation and travel.
+    /// A pilot flying `kind`, at rest at the first measurement with the references on the
+    /// measured elevation and travel.
     pub fn new(
-        controller: &str,
+        kind: ControllerKind,
         gains: Gains,
         first: &PlantMeasurement,
     ) -> Result<Self, RegistryError> {
-        let c = registry::build(controller, &gains)?;
+        let c = registry::build(kind, &gains)?;
         let (eps, psi) = (first.angles[0], first.angles[2]);
         Ok(Self {
             estimator: RateEstimator::new(gains.estimator),
             reference: ReferenceGenerator::new(&gains.reference, eps, psi),
+            kind,
             controller: c,
             gains,
             last: Output::default(),
@@ -102,17 +104,17 @@ impl Pilot {
     }
 
     /// Switch controllers bumplessly: the new one is preset to continue the old output.
-    pub fn switch_controller(&mut self, name: &str) -> Result<(), RegistryError> {
-        let mut next = registry::build(name, &self.gains)?;
+    pub fn switch_controller(&mut self, kind: ControllerKind) -> Result<(), RegistryError> {
+        let mut next = registry::build(kind, &self.gains)?;
         next.handover(&self.last, &self.last_obs, &self.reference.output());
+        self.kind = kind;
         self.controller = next;
         Ok(())
     }
 
     /// New gains: the active controller is rebuilt with them and preset bumplessly.
     pub fn set_gains(&mut self, gains: Gains) -> Result<(), RegistryError> {
-        let name = self.controller.name();
-        let mut next = registry::build(name, &gains)?;
+        let mut next = registry::build(self.kind, &gains)?;
         next.handover(&self.last, &self.last_obs, &self.reference.output());
         self.controller = next;
         self.reference.set_config(&gains.reference);
@@ -139,9 +141,9 @@ impl Pilot {
         };
     }
 
-    /// Name of the active controller.
-    pub fn controller_name(&self) -> &str {
-        self.controller.name()
+    /// The active controller.
+    pub fn controller(&self) -> ControllerKind {
+        self.kind
     }
 
     /// Adapted weights of the active controller.

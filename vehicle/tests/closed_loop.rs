@@ -2,13 +2,13 @@
 //! what these tests hold the controllers to.
 
 use heli_sim::{Profile, Scenario};
-use heli_vehicle::control::registry::{CONTROLLERS, Gains};
+use heli_vehicle::control::registry::{ControllerKind, Gains};
 use heli_vehicle::eval::run::ReferenceKind;
 use heli_vehicle::eval::{Metrics, RunSpec, run};
 
 /// A built-in scenario under a built-in profile with its tuned gains, flying `reference`.
 fn fly_with(
-    controller: &str,
+    controller: ControllerKind,
     scenario: &Scenario,
     profile: &str,
     reference: ReferenceKind,
@@ -22,7 +22,7 @@ fn fly_with(
 }
 
 /// The paper's reference (the reproduction of its tests).
-fn fly(controller: &str, scenario: &str, profile: &str) -> Metrics {
+fn fly(controller: ControllerKind, scenario: &str, profile: &str) -> Metrics {
     let scenario = Scenario::builtin(scenario).expect("built-in scenario");
     fly_with(controller, &scenario, profile, ReferenceKind::Paper)
 }
@@ -38,14 +38,14 @@ fn sequence() -> Scenario {
 #[test]
 fn it2_is_stable_in_every_paper_scenario() {
     for scenario in Scenario::builtin_names() {
-        let m = fly("it2", scenario, "paper");
+        let m = fly(ControllerKind::It2, scenario, "paper");
         assert!(m.stable, "it2 / {scenario}: {m:?}");
     }
 }
 
 #[test]
 fn it2_leaves_no_steady_state_error_on_the_nominal_test() {
-    let m = fly("it2", "nominal", "paper");
+    let m = fly(ControllerKind::It2, "nominal", "paper");
     for (axis, e) in ["elevation", "pitch", "travel"].iter().zip(m.final_error) {
         assert!(e < 1e-3, "{axis} error {e} rad at the end: {m:?}");
     }
@@ -54,7 +54,7 @@ fn it2_leaves_no_steady_state_error_on_the_nominal_test() {
 #[test]
 fn every_controller_tracks_the_nominal_test_under_both_profiles() {
     for profile in ["paper", "rig"] {
-        for c in CONTROLLERS {
+        for c in ControllerKind::ALL {
             let m = fly(c, "nominal", profile);
             assert!(m.stable, "{c} / {profile}: {m:?}");
             assert!(
@@ -70,7 +70,7 @@ fn every_controller_converges_on_the_flight_reference_under_the_paper_profile() 
     // What the vehicle flies: the nominal steps and the four-step sequence through the
     // acceleration- and jerk-limited reference.
     for scenario in [Scenario::builtin("nominal").expect("built-in"), sequence()] {
-        for c in CONTROLLERS {
+        for c in ControllerKind::ALL {
             let m = fly_with(c, &scenario, "paper", ReferenceKind::Flight);
             assert!(m.converged, "{c} / {}: {m:?}", scenario.name);
         }
@@ -80,7 +80,7 @@ fn every_controller_converges_on_the_flight_reference_under_the_paper_profile() 
 #[test]
 fn every_controller_is_stable_on_the_flight_reference_under_the_rig_profile() {
     for scenario in [Scenario::builtin("nominal").expect("built-in"), sequence()] {
-        for c in CONTROLLERS {
+        for c in ControllerKind::ALL {
             let m = fly_with(c, &scenario, "rig", ReferenceKind::Flight);
             assert!(m.stable, "{c} / {}: {m:?}", scenario.name);
         }
@@ -90,14 +90,17 @@ fn every_controller_is_stable_on_the_flight_reference_under_the_rig_profile() {
 #[test]
 fn lqr_is_stable_in_every_paper_scenario() {
     for scenario in Scenario::builtin_names() {
-        assert!(fly("lqr", scenario, "paper").stable, "lqr / {scenario}");
+        assert!(
+            fly(ControllerKind::Lqr, scenario, "paper").stable,
+            "lqr / {scenario}"
+        );
     }
 }
 
 #[test]
 fn doubled_mass_is_infeasible_on_the_rig_for_every_controller() {
     // Lifting off the table at −27.5° needs about 7.8 N; the rig's rotors give 5.7 N.
-    for c in CONTROLLERS {
+    for c in ControllerKind::ALL {
         let m = fly(c, "mass-double", "rig");
         assert!(
             !m.converged,
@@ -109,8 +112,8 @@ fn doubled_mass_is_infeasible_on_the_rig_for_every_controller() {
 
 #[test]
 fn runs_are_deterministic() {
-    let a = fly("it2", "disturbance", "rig");
-    let b = fly("it2", "disturbance", "rig");
+    let a = fly(ControllerKind::It2, "disturbance", "rig");
+    let b = fly(ControllerKind::It2, "disturbance", "rig");
     assert_eq!(format!("{a:?}"), format!("{b:?}"));
 }
 
@@ -127,7 +130,7 @@ fn travel_stays_controlled_when_the_plant_needs_reverse_thrust() {
         ..Default::default()
     };
     assert!(nominal.gravity_torque() > 0.0);
-    for c in ["it2", "t1", "pid", "adaptive", "asmc"] {
+    for c in ControllerKind::ALL[..5].iter().copied() {
         let mut spec = RunSpec::new(&scenario, &profile, c, &gains);
         spec.nominal = nominal;
         let m = run(&spec).expect("run starts").metrics;
@@ -183,7 +186,7 @@ fn results_do_not_hinge_on_the_last_bits_of_the_gains() {
     for (scenario, reference, tolerance) in cases {
         let gains = reference.apply(&tuned);
         let shifted = perturbed(&gains, 1e-12);
-        for c in CONTROLLERS {
+        for c in ControllerKind::ALL {
             let a = run(&RunSpec::new(scenario, &profile, c, &gains))
                 .expect("run")
                 .metrics;
@@ -199,7 +202,7 @@ fn results_do_not_hinge_on_the_last_bits_of_the_gains() {
             if (a.stable, a.converged) != (b.stable, b.converged) {
                 failures.push(format!("{what}: outcome {a:?} vs {b:?}"));
             }
-            if *c != "asmc" && (rel.is_nan() || rel >= tolerance) {
+            if c != ControllerKind::Asmc && (rel.is_nan() || rel >= tolerance) {
                 failures.push(format!("{what}: ζ_e moved by {rel:e}"));
             }
         }

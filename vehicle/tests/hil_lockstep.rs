@@ -13,7 +13,7 @@
 use heli_protocol::hil_io::HilPort;
 use heli_sim::serve::{ServeOptions, serve};
 use heli_sim::{HeliParams, Profile, Scenario};
-use heli_vehicle::control::registry::Gains;
+use heli_vehicle::control::registry::{ControllerKind, Gains};
 use heli_vehicle::eval::run::gains_for_profile;
 use heli_vehicle::onboard::scheduled::Scheduled;
 use heli_vehicle::plant::hil::{HilConfig, HilPlant, encoders_of};
@@ -35,7 +35,14 @@ fn fly(
     let gains = gains_for_profile(&Gains::tuned(&profile.name).unwrap(), profile);
     let first = plant.measure();
     let schedule = heli_vehicle::eval::run::schedule(scenario);
-    let mut flight = Scheduled::new("it2", gains, schedule, &first, scenario.duration).unwrap();
+    let mut flight = Scheduled::new(
+        ControllerKind::It2,
+        gains,
+        schedule,
+        &first,
+        scenario.duration,
+    )
+    .unwrap();
     plant.set_armed(true);
     let wire = |f: f64| if f32_wire { f as f32 as f64 } else { f };
     let mut out = Vec::new();

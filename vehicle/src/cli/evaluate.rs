@@ -5,7 +5,7 @@
 use super::{file_part, gains_file, gains_under, progress_bar};
 use anyhow::Context as _;
 use heli_sim::{Profile, Scenario};
-use heli_vehicle::control::registry::CONTROLLERS;
+use heli_vehicle::control::registry::ControllerKind;
 use heli_vehicle::eval::matrix::{Cell, Matrix};
 use heli_vehicle::eval::run::ReferenceKind;
 use heli_vehicle::eval::{plot, series, table};
@@ -21,8 +21,8 @@ pub struct Args {
     #[arg(long = "scenario", value_name = "S")]
     pub scenarios: Vec<String>,
     /// Controller to fly; repeat for several [default: every registered controller]
-    #[arg(long = "controller", value_name = "C", value_parser = clap::builder::PossibleValuesParser::new(CONTROLLERS))]
-    pub controllers: Vec<String>,
+    #[arg(long = "controller", value_name = "C")]
+    pub controllers: Vec<ControllerKind>,
     /// Profile: a built-in name (paper, rig) or a TOML file; repeat for several
     /// [default: paper and rig]
     #[arg(long = "profile", value_name = "P")]
@@ -93,8 +93,8 @@ pub fn matrix(args: &Args) -> anyhow::Result<Matrix> {
     Ok(m)
 }
 
-fn dedup(names: &[String]) -> Vec<String> {
-    let mut out: Vec<String> = Vec::new();
+fn dedup<T: PartialEq + Clone>(names: &[T]) -> Vec<T> {
+    let mut out: Vec<T> = Vec::new();
     for n in names {
         if !out.contains(n) {
             out.push(n.clone());
@@ -187,7 +187,7 @@ fn stem(c: &Cell) -> String {
         "{}_{}_{}",
         file_part(&c.scenario),
         file_part(&c.profile),
-        file_part(&c.controller)
+        file_part(c.controller.name())
     )
 }
 
@@ -227,7 +227,7 @@ fn write_job(dir: &Path, job: &Job) -> anyhow::Result<usize> {
             let path = dir.join(format!("comparison_{}_{}.png", file_part(s), file_part(p)));
             let runs: Vec<(&str, &[_])> = group
                 .iter()
-                .map(|c| (c.controller.as_str(), c.result.samples.as_slice()))
+                .map(|c| (c.controller.name(), c.result.samples.as_slice()))
                 .collect();
             plot::comparison_figure(&path, &format!("{s} · {p}: all controllers"), &runs)?;
             Ok(1)

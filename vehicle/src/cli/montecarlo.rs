@@ -5,7 +5,7 @@
 use super::{gains_file, gains_under, progress_bar};
 use anyhow::Context as _;
 use heli_sim::{HeliParams, Profile, Scenario};
-use heli_vehicle::control::registry::CONTROLLERS;
+use heli_vehicle::control::registry::ControllerKind;
 use heli_vehicle::eval::montecarlo::{MonteCarlo, render};
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -28,8 +28,8 @@ pub struct Args {
     #[arg(long, default_value_t = 1.0, value_name = "A")]
     pub disturbance: f64,
     /// Controller to fly; repeat for several [default: every registered controller]
-    #[arg(long = "controller", value_name = "C", value_parser = clap::builder::PossibleValuesParser::new(CONTROLLERS))]
-    pub controllers: Vec<String>,
+    #[arg(long = "controller", value_name = "C")]
+    pub controllers: Vec<ControllerKind>,
     /// Profile: a built-in name (paper, rig) or a TOML file
     #[arg(long, default_value = "paper", value_name = "P")]
     pub profile: String,
@@ -55,9 +55,9 @@ pub fn study(args: &Args) -> anyhow::Result<MonteCarlo> {
     let scenario = Scenario::resolve(&args.scenario)
         .with_context(|| format!("--scenario {}", args.scenario))?;
     let gains = gains_under(&gains_file(args.gains.as_deref())?, &profile.name);
-    let mut controllers: Vec<String> = Vec::new();
-    let asked: Vec<String> = if args.controllers.is_empty() {
-        CONTROLLERS.iter().map(|c| c.to_string()).collect()
+    let mut controllers: Vec<ControllerKind> = Vec::new();
+    let asked: Vec<ControllerKind> = if args.controllers.is_empty() {
+        ControllerKind::ALL.to_vec()
     } else {
         args.controllers.clone()
     };

@@ -5,7 +5,7 @@
 use super::{gains_file, gains_under, progress_bar};
 use anyhow::Context as _;
 use heli_sim::Profile;
-use heli_vehicle::control::registry::{CONTROLLERS, Gains};
+use heli_vehicle::control::registry::{ControllerKind, Gains};
 use heli_vehicle::eval::tune::{TuneReport, tune};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -17,8 +17,8 @@ pub const RECORD: &str = "# tune: ";
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Controller whose free gains are tuned
-    #[arg(long, value_name = "C", value_parser = clap::builder::PossibleValuesParser::new(CONTROLLERS))]
-    pub controller: String,
+    #[arg(long, value_name = "C")]
+    pub controller: ControllerKind,
     /// Profile(s) the nominal scenario is flown under; objectives are summed
     #[arg(long = "profile", value_name = "P", default_value = "paper")]
     pub profiles: Vec<String>,
@@ -112,15 +112,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut base = gains_under(&gains_file(args.gains.as_deref())?, &profiles[0].name);
     let budget = match args.budget_per_gain {
         Some(per) => {
-            let n = heli_vehicle::control::registry::tunable(&args.controller, &mut base)
-                .map_or(0, |t| t.free_gains().len());
+            let n = heli_vehicle::control::registry::tunable(args.controller, &mut base)
+                .free_gains()
+                .len();
             (per * n).max(1)
         }
         None => args.budget,
     };
     let pb = progress_bar(budget as u64, "evaluations");
     let report = tune(
-        &args.controller,
+        args.controller,
         &base,
         &profiles,
         budget,
@@ -133,7 +134,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     pb.finish_and_clear();
     let text = file_text(
         previous.as_deref(),
-        &args.controller,
+        args.controller.name(),
         &record(&args, &profiles, budget, &report),
         &report.gains,
     );
@@ -168,8 +169,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ("training", training_set(&profiles)?),
             ("validation", validation_set(&profiles)?),
         ] {
-            let before = breakdown(&args.controller, &base, &cases);
-            let after = breakdown(&args.controller, &report.gains, &cases);
+            let before = breakdown(args.controller, &base, &cases);
+            let after = breakdown(args.controller, &report.gains, &cases);
             for ((label, a), (_, b)) in before.iter().zip(&after) {
                 eprintln!("  {set:10} {label:28} {a:9.4} -> {b:9.4}");
             }

@@ -5,7 +5,9 @@
 //! derivatives) and returns rotor forces plus the diagnostic signals the paper plots
 //! ([`Output`]). The controllers built on the paper's decoupling autopilot (eqs 2–6) only
 //! provide three single-axis laws ([`AxisLaw`]); [`autopilot::Decoupled`] turns them into a
-//! [`Controller`].
+//! [`Controller`]. Which controller is a [`kind::ControllerKind`] (the names the CLIs,
+//! gains files and tables use, parsed once at the edge); [`registry::build`] makes it from
+//! the [`registry::Gains`].
 //!
 //! Saturation is reported, never inferred: the autopilot tells each law which limit was active
 //! on its output ([`Limits`]) instead of a value rebuilt from the rotor forces. No derived float
@@ -20,6 +22,7 @@ pub mod autopilot;
 pub mod estimator;
 pub mod fuzzy;
 pub mod it2;
+pub mod kind;
 pub mod lqr;
 pub mod lyapunov;
 pub mod pid;

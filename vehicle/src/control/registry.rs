@@ -1,4 +1,4 @@
-//! Controllers by name, and `Gains`: the one configuration value holding every controller's
+//! Controllers by kind ([`ControllerKind`]), and `Gains`: the one configuration value holding every controller's
 //! settings, the autopilot limits, the reference filter and the rate estimator.
 
 use super::adaptive::AdaptiveConfig;
@@ -13,15 +13,11 @@ use super::{Controller, Tunable};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Names of every controller, in the order tables list them.
-pub const CONTROLLERS: &[&str] = &["it2", "t1", "pid", "adaptive", "asmc", "lqr"];
+pub use super::kind::ControllerKind;
 
 /// Why a controller could not be built.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum RegistryError {
-    /// The name is not in [`CONTROLLERS`].
-    #[error("unknown controller {0:?}; known: {known}", known = CONTROLLERS.join(", "))]
-    Unknown(String),
     /// A configuration value is out of range.
     #[error("invalid {controller} configuration: {message}")]
     Invalid {
@@ -131,50 +127,48 @@ impl Default for Gains {
     }
 }
 
-/// Build the controller called `name` from `gains`.
-pub fn build(name: &str, gains: &Gains) -> Result<Box<dyn Controller>, RegistryError> {
+/// Build the controller `kind` from `gains`.
+pub fn build(kind: ControllerKind, gains: &Gains) -> Result<Box<dyn Controller>, RegistryError> {
     let invalid = |message: String| RegistryError::Invalid {
-        controller: name.to_string(),
+        controller: kind.name().to_string(),
         message,
     };
     let ap = gains.autopilot;
-    match name {
-        "it2" => gains.it2.build("it2", ap).map_err(invalid),
-        "t1" => gains.t1.type1().build("t1", ap).map_err(invalid),
-        "pid" => gains
+    match kind {
+        ControllerKind::It2 => gains.it2.build(kind.name(), ap).map_err(invalid),
+        ControllerKind::T1 => gains.t1.type1().build(kind.name(), ap).map_err(invalid),
+        ControllerKind::Pid => gains
             .pid
             .validate()
             .map(|()| gains.pid.build(ap))
             .map_err(invalid),
-        "adaptive" => gains
+        ControllerKind::Adaptive => gains
             .adaptive
             .validate()
             .map(|()| gains.adaptive.build(ap))
             .map_err(invalid),
-        "asmc" => gains
+        ControllerKind::Asmc => gains
             .asmc
             .validate()
             .map(|()| gains.asmc.build(ap))
             .map_err(invalid),
-        "lqr" => gains
+        ControllerKind::Lqr => gains
             .lqr
             .validate()
             .map(|()| gains.lqr.build(ap))
             .map_err(invalid),
-        other => Err(RegistryError::Unknown(other.to_string())),
     }
 }
 
-/// The tunable configuration of `name` inside `gains`, for the tuner.
-pub fn tunable<'a>(name: &str, gains: &'a mut Gains) -> Option<&'a mut dyn Tunable> {
-    match name {
-        "it2" => Some(&mut gains.it2),
-        "t1" => Some(&mut gains.t1),
-        "pid" => Some(&mut gains.pid),
-        "adaptive" => Some(&mut gains.adaptive),
-        "asmc" => Some(&mut gains.asmc),
-        "lqr" => Some(&mut gains.lqr),
-        _ => None,
+/// The tunable configuration of `kind` inside `gains`, for the tuner.
+pub fn tunable(kind: ControllerKind, gains: &mut Gains) -> &mut dyn Tunable {
+    match kind {
+        ControllerKind::It2 => &mut gains.it2,
+        ControllerKind::T1 => &mut gains.t1,
+        ControllerKind::Pid => &mut gains.pid,
+        ControllerKind::Adaptive => &mut gains.adaptive,
+        ControllerKind::Asmc => &mut gains.asmc,
+        ControllerKind::Lqr => &mut gains.lqr,
     }
 }
 
@@ -185,18 +179,17 @@ mod tests {
     #[test]
     fn every_listed_controller_builds_with_default_gains() {
         let g = Gains::default();
-        for name in CONTROLLERS {
-            assert_eq!(build(name, &g).unwrap().name(), *name);
+        for kind in ControllerKind::ALL {
+            assert_eq!(build(kind, &g).unwrap().name(), kind.name());
         }
-        assert!(matches!(build("nope", &g), Err(RegistryError::Unknown(_))));
     }
 
     #[test]
     fn checked_in_tuned_gains_parse_and_build() {
         for (profile, text) in TUNED {
             let g = Gains::from_toml_str(text).unwrap_or_else(|e| panic!("{profile}: {e}"));
-            for name in CONTROLLERS {
-                build(name, &g).unwrap_or_else(|e| panic!("{profile}/{name}: {e}"));
+            for kind in ControllerKind::ALL {
+                build(kind, &g).unwrap_or_else(|e| panic!("{profile}/{kind}: {e}"));
             }
         }
         assert!(Gains::tuned("nope").is_none());
@@ -222,10 +215,10 @@ mod tests {
 
     #[test]
     fn free_gains_of_the_wrong_length_are_refused_and_change_nothing() {
-        for name in CONTROLLERS {
+        for name in ControllerKind::ALL {
             let mut g = Gains::default();
             let before = g.clone();
-            let t = tunable(name, &mut g).unwrap();
+            let t = tunable(name, &mut g);
             let values: Vec<f64> = t.free_gains().iter().map(|f| f.value).collect();
             let e = t.try_set_free_gains(&values[1..]).unwrap_err();
             assert_eq!(
@@ -234,10 +227,7 @@ mod tests {
                 "{name}"
             );
             assert_eq!(g, before, "{name}");
-            tunable(name, &mut g)
-                .unwrap()
-                .try_set_free_gains(&values)
-                .unwrap();
+            tunable(name, &mut g).try_set_free_gains(&values).unwrap();
         }
     }
 

@@ -7,7 +7,7 @@
 //! across scenarios.
 
 use super::run::{RunResult, RunSpec, run};
-use crate::control::registry::{self, Gains};
+use crate::control::registry::{self, ControllerKind, Gains};
 use heli_sim::{Profile, Scenario};
 use rayon::prelude::*;
 
@@ -18,8 +18,8 @@ pub struct Matrix {
     pub scenarios: Vec<Scenario>,
     /// Profiles, in table order, each with the gains flown under it.
     pub profiles: Vec<(Profile, Gains)>,
-    /// Controller names, in table order.
-    pub controllers: Vec<String>,
+    /// Controllers, in table order.
+    pub controllers: Vec<ControllerKind>,
     /// Sensor-noise seed, the same for every cell.
     pub seed: u64,
     /// Keep the per-tick time series (for CSV files and plots).
@@ -33,8 +33,8 @@ pub struct Cell {
     pub scenario: String,
     /// Profile name.
     pub profile: String,
-    /// Controller name.
-    pub controller: String,
+    /// The controller flown.
+    pub controller: ControllerKind,
     /// What the run produced.
     pub result: RunResult,
 }
@@ -55,10 +55,7 @@ impl Matrix {
         Ok(Self {
             scenarios: Scenario::paper(),
             profiles: vec![with_gains("paper")?, with_gains("rig")?],
-            controllers: registry::CONTROLLERS
-                .iter()
-                .map(|c| c.to_string())
-                .collect(),
+            controllers: ControllerKind::ALL.to_vec(),
             seed: 0,
             record: false,
         })
@@ -85,7 +82,7 @@ impl Matrix {
         );
         for c in &self.controllers {
             for (p, g) in &self.profiles {
-                registry::build(c, g)
+                registry::build(*c, g)
                     .map_err(|e| anyhow::anyhow!("{e} (gains of profile {})", p.name))?;
             }
         }
@@ -100,7 +97,7 @@ impl Matrix {
         for s in &self.scenarios {
             for (p, g) in &self.profiles {
                 for c in &self.controllers {
-                    jobs.push((s, p, g, c.as_str()));
+                    jobs.push((s, p, g, *c));
                 }
             }
         }
@@ -121,7 +118,7 @@ impl Matrix {
                 Ok(Cell {
                     scenario: scenario.name.clone(),
                     profile: profile.name.clone(),
-                    controller: controller.to_string(),
+                    controller,
                     result,
                 })
             })
@@ -161,18 +158,7 @@ mod tests {
             );
             assert_eq!(x.result, y.result);
         }
-        assert_eq!(a[0].controller, registry::CONTROLLERS[0]);
+        assert_eq!(a[0].controller, ControllerKind::ALL[0]);
         assert_eq!(a[0].profile, "paper");
-    }
-
-    #[test]
-    fn unknown_controller_is_refused_before_running() {
-        let mut m = Matrix::paper().unwrap();
-        m.controllers = vec!["nope".into()];
-        let err = m
-            .run(&|| panic!("nothing may run"))
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("nope") && err.contains("it2"), "{err}");
     }
 }

@@ -28,7 +28,7 @@
 use super::metrics::{Metrics, Outcome};
 use super::run::{RunSpec, gains_for_profile, run};
 use super::trim::{Envelope, Infeasible, Margins, feasibility};
-use crate::control::registry::{self, Gains};
+use crate::control::registry::{self, ControllerKind, Gains};
 use heli_sim::{Axis, Disturbance, DisturbanceKind, HeliParams, Profile, Scenario};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -50,7 +50,7 @@ pub struct MonteCarlo {
     /// A: largest disturbance magnitude, rad/s², ≥ 0.
     pub disturbance: f64,
     /// Controllers to compare.
-    pub controllers: Vec<String>,
+    pub controllers: Vec<ControllerKind>,
     /// The scenario every draw perturbs.
     pub scenario: Scenario,
     /// Sensor/rotor realism.
@@ -273,7 +273,7 @@ impl MonteCarlo {
         );
         anyhow::ensure!(!self.controllers.is_empty(), "no controller to fly");
         for c in &self.controllers {
-            registry::build(c, &self.gains)?;
+            registry::build(*c, &self.gains)?;
         }
         Ok(())
     }
@@ -338,7 +338,7 @@ impl MonteCarlo {
                 }
                 let (dr, scenario) = &draws[i];
                 let mut spec =
-                    RunSpec::new(scenario, &self.profile, &self.controllers[c], &self.gains);
+                    RunSpec::new(scenario, &self.profile, self.controllers[c], &self.gains);
                 spec.nominal = dr.params;
                 spec.seed = dr.noise_seed;
                 let r = run(&spec)
@@ -360,7 +360,7 @@ impl MonteCarlo {
             .controllers
             .iter()
             .zip(&flown.metrics)
-            .map(|(name, ms)| summarise(name, ms, &flown.feasibility))
+            .map(|(kind, ms)| summarise(kind.name(), ms, &flown.feasibility))
             .collect();
         Ok(Report {
             runs: self.runs,
@@ -423,7 +423,7 @@ impl MonteCarlo {
                 let p = self.scenario.plant_params(&d.params);
                 let q = &d.params;
                 out.push(FlownDraw {
-                    controller: c.clone(),
+                    controller: c.name().to_string(),
                     draw: i,
                     outcome,
                     factors: [
@@ -583,7 +583,7 @@ mod tests {
             seed: 7,
             spread: 0.2,
             disturbance: 1.0,
-            controllers: vec!["it2".into(), "t1".into()],
+            controllers: vec![ControllerKind::It2, ControllerKind::T1],
             scenario,
             profile: Profile::builtin("paper").unwrap(),
             gains: Gains::default(),
@@ -733,8 +733,13 @@ mod tests {
         mc.disturbance = -1.0;
         assert!(mc.validate().is_err());
         mc.disturbance = 1.0;
-        mc.controllers = vec!["nope".into()];
-        assert!(mc.validate().unwrap_err().to_string().contains("nope"));
+        mc.controllers = vec![];
+        assert!(
+            mc.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("no controller")
+        );
     }
 
     #[test]

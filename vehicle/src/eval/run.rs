@@ -10,7 +10,7 @@ use super::metrics::{
     ErrorBasis, Metrics, MetricsAccumulator, MetricsConfig, acceleration_disturbance,
 };
 use crate::control::reference::{FlightLimits, SetpointStep};
-use crate::control::registry::Gains;
+use crate::control::registry::{ControllerKind, Gains};
 use crate::onboard::fly_period;
 use crate::pilot::Pilot;
 use crate::plant::{Plant, SimPlant};
@@ -24,8 +24,8 @@ pub struct RunSpec<'a> {
     pub scenario: &'a Scenario,
     /// Sensor, rotor and stop realism.
     pub profile: &'a Profile,
-    /// Controller name (see `control::registry::CONTROLLERS`).
-    pub controller: &'a str,
+    /// The controller flown.
+    pub controller: ControllerKind,
     /// Gains of every controller.
     pub gains: &'a Gains,
     /// The nominal helicopter the scenario modifies.
@@ -49,7 +49,7 @@ impl<'a> RunSpec<'a> {
     pub fn new(
         scenario: &'a Scenario,
         profile: &'a Profile,
-        controller: &'a str,
+        controller: ControllerKind,
         gains: &'a Gains,
     ) -> Self {
         Self {

@@ -6,22 +6,23 @@
 //! carries over is the ratio to PID of the same run set (paper: ζ_e 0.375, ζ_c 0.95).
 
 use super::matrix::Cell;
+use crate::control::registry::ControllerKind;
 use serde::Serialize;
 use std::fmt::Write as _;
 
-/// The paper's Table 3 (nominal test, idealised setting): (our controller name, ζ_e, ζ_c).
-pub const PAPER_TABLE_3: [(&str, f64, f64); 4] = [
-    ("it2", 0.03, 1.10e4),
-    ("pid", 0.08, 1.16e4),
-    ("adaptive", 0.08, 1.25e4),
-    ("asmc", 1.34, 5.42e5),
+/// The paper's Table 3 (nominal test, idealised setting): (our controller, ζ_e, ζ_c).
+pub const PAPER_TABLE_3: [(ControllerKind, f64, f64); 4] = [
+    (ControllerKind::It2, 0.03, 1.10e4),
+    (ControllerKind::Pid, 0.08, 1.16e4),
+    (ControllerKind::Adaptive, 0.08, 1.25e4),
+    (ControllerKind::Asmc, 1.34, 5.42e5),
 ];
 
 /// The paper's ratios of the proposed controller to PID: ζ_e 0.03/0.08, ζ_c 1.10e4/1.16e4.
 pub const PAPER_RATIOS: (f64, f64) = (0.375, 0.95);
 
 /// The controller every ratio is taken against.
-pub const RATIO_BASE: &str = "pid";
+pub const RATIO_BASE: ControllerKind = ControllerKind::Pid;
 
 /// One row of the table. Non-finite numbers serialize as JSON `null` (serde_json does so
 /// for NaN and ±∞; the unit tests pin it).
@@ -31,8 +32,8 @@ pub struct Row {
     pub scenario: String,
     /// Profile name.
     pub profile: String,
-    /// Controller name.
-    pub controller: String,
+    /// The controller (its name in JSON).
+    pub controller: ControllerKind,
     /// ζ_e, rad²·s (eq. 31a); NaN when the run went non-finite.
     pub zeta_e: f64,
     /// ζ_c, N²·s (eq. 31b); NaN when the run went non-finite.
@@ -72,7 +73,11 @@ pub struct Document<'a> {
 }
 
 /// The paper's figures for a row, if Table 3 has one (nominal scenario, paper profile).
-pub fn paper_figures(scenario: &str, profile: &str, controller: &str) -> Option<(f64, f64)> {
+pub fn paper_figures(
+    scenario: &str,
+    profile: &str,
+    controller: ControllerKind,
+) -> Option<(f64, f64)> {
     if scenario != "nominal" || profile != "paper" {
         return None;
     }
@@ -94,11 +99,11 @@ pub fn rows(cells: &[Cell]) -> Vec<Row> {
                     && o.profile == cell.profile
             });
             let ratio = |f: fn(&super::Metrics) -> f64| base.map(|b| f(m) / f(&b.result.metrics));
-            let paper = paper_figures(&cell.scenario, &cell.profile, &cell.controller);
+            let paper = paper_figures(&cell.scenario, &cell.profile, cell.controller);
             Row {
                 scenario: cell.scenario.clone(),
                 profile: cell.profile.clone(),
-                controller: cell.controller.clone(),
+                controller: cell.controller,
                 zeta_e: m.zeta_e,
                 zeta_c: m.zeta_c,
                 settling_time: m.settling_time,
@@ -229,7 +234,7 @@ mod tests {
         Cell {
             scenario: scenario.into(),
             profile: profile.into(),
-            controller: controller.into(),
+            controller: controller.parse().unwrap(),
             result: RunResult {
                 metrics: Metrics {
                     zeta_e,

@@ -44,7 +44,7 @@
 
 use super::montecarlo::draw;
 use super::run::{ReferenceKind, RunExtras, RunResult, RunSpec, run_with_extras};
-use crate::control::registry::{self, Gains};
+use crate::control::registry::{self, ControllerKind, Gains};
 use crate::control::{FreeGain, Tunable};
 use heli_sim::{HeliParams, Profile, Scenario, SetStep};
 use rand::{RngExt, SeedableRng};
@@ -259,7 +259,11 @@ pub fn validation_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
 }
 
 /// Fly one case.
-fn fly(case: &Case, controller: &str, gains: &Gains) -> anyhow::Result<(RunResult, RunExtras)> {
+fn fly(
+    case: &Case,
+    controller: ControllerKind,
+    gains: &Gains,
+) -> anyhow::Result<(RunResult, RunExtras)> {
     let gains = case.reference.apply(gains);
     let mut spec = RunSpec::new(&case.scenario, &case.profile, controller, &gains);
     spec.nominal = case.nominal;
@@ -270,7 +274,7 @@ fn fly(case: &Case, controller: &str, gains: &Gains) -> anyhow::Result<(RunResul
 }
 
 /// The cost of one run (see the module docs).
-pub fn run_cost(case: &Case, controller: &str, gains: &Gains) -> f64 {
+pub fn run_cost(case: &Case, controller: ControllerKind, gains: &Gains) -> f64 {
     let Ok((r, x)) = fly(case, controller, gains) else {
         return WORST;
     };
@@ -285,7 +289,7 @@ pub fn run_cost(case: &Case, controller: &str, gains: &Gains) -> f64 {
 }
 
 /// The objective J of one set of gains over `cases`: the weighted mean of [`run_cost`].
-pub fn objective(controller: &str, gains: &Gains, cases: &[Case]) -> f64 {
+pub fn objective(controller: ControllerKind, gains: &Gains, cases: &[Case]) -> f64 {
     let (sum, weight) = cases.iter().fold((0.0, 0.0), |(s, w), c| {
         (s + c.weight * run_cost(c, controller, gains), w + c.weight)
     });
@@ -293,7 +297,7 @@ pub fn objective(controller: &str, gains: &Gains, cases: &[Case]) -> f64 {
 }
 
 /// Every case's label and cost, for reports (`tune --explain`).
-pub fn breakdown(controller: &str, gains: &Gains, cases: &[Case]) -> Vec<(String, f64)> {
+pub fn breakdown(controller: ControllerKind, gains: &Gains, cases: &[Case]) -> Vec<(String, f64)> {
     cases
         .par_iter()
         .map(|c| (c.label.clone(), run_cost(c, controller, gains)))
@@ -301,7 +305,7 @@ pub fn breakdown(controller: &str, gains: &Gains, cases: &[Case]) -> Vec<(String
 }
 
 /// How many of `cases` the gains fly stable, for reports.
-pub fn stable_count(controller: &str, gains: &Gains, cases: &[Case]) -> usize {
+pub fn stable_count(controller: ControllerKind, gains: &Gains, cases: &[Case]) -> usize {
     cases
         .par_iter()
         .filter(|c| fly(c, controller, gains).is_ok_and(|(r, _)| r.metrics.stable))
@@ -309,9 +313,8 @@ pub fn stable_count(controller: &str, gains: &Gains, cases: &[Case]) -> usize {
 }
 
 /// The free gains of `controller` inside `gains`.
-fn tunable<'a>(controller: &str, gains: &'a mut Gains) -> anyhow::Result<&'a mut dyn Tunable> {
-    registry::tunable(controller, gains)
-        .ok_or_else(|| anyhow::anyhow!("controller {controller:?} has no tunable gains"))
+fn tunable(controller: ControllerKind, gains: &mut Gains) -> anyhow::Result<&mut dyn Tunable> {
+    Ok(registry::tunable(controller, gains))
 }
 
 fn encode(g: &FreeGain, v: f64) -> f64 {
@@ -334,7 +337,11 @@ fn decode(g: &FreeGain, x: f64) -> f64 {
 /// The starting point: `base` if it flies the nominal tests of `cases` stably, else the
 /// controller's defaults (or, for `t1`, the base's `it2` gains as type-1) if one of those
 /// does; else `base`. Returns the gains and which it was.
-fn starting_point(controller: &str, base: &Gains, cases: &[Case]) -> (Gains, &'static str) {
+fn starting_point(
+    controller: ControllerKind,
+    base: &Gains,
+    cases: &[Case],
+) -> (Gains, &'static str) {
     let nominal: Vec<Case> = cases
         .iter()
         .filter(|c| c.label.ends_with("/nominal") || c.label.ends_with("/nominal+flight"))
@@ -347,18 +354,17 @@ fn starting_point(controller: &str, base: &Gains, cases: &[Case]) -> (Gains, &'s
     let mut defaults = base.clone();
     let d = Gains::default();
     match controller {
-        "it2" => defaults.it2 = d.it2,
-        "t1" => defaults.t1 = d.t1,
-        "pid" => defaults.pid = d.pid,
-        "adaptive" => defaults.adaptive = d.adaptive,
-        "asmc" => defaults.asmc = d.asmc,
-        "lqr" => defaults.lqr = d.lqr,
-        _ => {}
+        ControllerKind::It2 => defaults.it2 = d.it2,
+        ControllerKind::T1 => defaults.t1 = d.t1,
+        ControllerKind::Pid => defaults.pid = d.pid,
+        ControllerKind::Adaptive => defaults.adaptive = d.adaptive,
+        ControllerKind::Asmc => defaults.asmc = d.asmc,
+        ControllerKind::Lqr => defaults.lqr = d.lqr,
     }
     if stable(&defaults) {
         return (defaults, "defaults");
     }
-    if controller == "t1" {
+    if controller == ControllerKind::T1 {
         let mut from_it2 = base.clone();
         from_it2.t1 = base.it2.type1();
         if stable(&from_it2) {
@@ -372,7 +378,7 @@ fn starting_point(controller: &str, base: &Gains, cases: &[Case]) -> (Gains, &'s
 /// most `budget` evaluations of the objective over the training set of `profiles`.
 /// `progress(evaluations, best)` is called after each generation.
 pub fn tune(
-    controller: &str,
+    controller: ControllerKind,
     base: &Gains,
     profiles: &[Profile],
     budget: usize,
@@ -415,7 +421,7 @@ pub fn tune(
 
 /// One search of [`tune`] with its own seed and share of the budget.
 fn search(
-    controller: &str,
+    controller: ControllerKind,
     base: &Gains,
     cases: &[Case],
     budget: usize,
@@ -528,8 +534,8 @@ mod tests {
         let profiles = [Profile::builtin("paper").unwrap()];
         let base = Gains::default();
         let base = Gains::tuned("paper").unwrap_or(base);
-        let a = tune("pid", &base, &profiles, 24, 7, &mut |_, _| {}).unwrap();
-        let b = tune("pid", &base, &profiles, 24, 7, &mut |_, _| {}).unwrap();
+        let a = tune(ControllerKind::Pid, &base, &profiles, 24, 7, &mut |_, _| {}).unwrap();
+        let b = tune(ControllerKind::Pid, &base, &profiles, 24, 7, &mut |_, _| {}).unwrap();
         assert!(a.objective <= a.initial_objective);
         assert_eq!(a.objective, b.objective);
         assert_eq!(a.gains, b.gains);

@@ -27,7 +27,7 @@ pub mod text;
 #[cfg(test)]
 mod tests;
 
-use crate::control::registry::Gains;
+use crate::control::registry::{ControllerKind, Gains};
 use crate::control::{Output, RefPoint, Reference};
 use crate::link::{Destination, PeerId};
 use crate::params::ParamStore;
@@ -87,7 +87,7 @@ pub enum Effect {
     /// Rotors off.
     Disarm,
     /// Switch the active controller (bumpless).
-    SetController(&'static str),
+    SetController(ControllerKind),
     /// New gains (bumpless rebuild).
     SetGains(Box<Gains>),
     /// Use this signing key from now on (`None`: signing off).

@@ -790,7 +790,7 @@ fn parameter_list_read_and_set() {
 
     h.send(param_set("CTRL_TYPE", 1.0));
     assert!(h.effects.contains(&Effect::SetController(
-        crate::control::registry::CONTROLLERS[1]
+        crate::control::registry::ControllerKind::T1
     )));
 }
 

@@ -301,8 +301,8 @@ fn a_recorded_flight_replays_bit_for_bit() {
             .any(|(_, _, r)| matches!(r, Rotors::Thrust { .. }))
     );
     assert_eq!(
-        flown.core.pilot().controller_name(),
-        crate::control::registry::CONTROLLERS[1]
+        flown.core.pilot().controller(),
+        crate::control::registry::ControllerKind::T1
     );
     assert_eq!(flown.saves, 2, "one save per accepted PARAM_SET");
     assert!(

@@ -5,7 +5,7 @@
 use super::fly_period;
 use crate::control::Output;
 use crate::control::reference::SetpointStep;
-use crate::control::registry::{Gains, RegistryError};
+use crate::control::registry::{ControllerKind, Gains, RegistryError};
 use crate::eval::metrics::{ErrorBasis, Metrics, MetricsAccumulator, MetricsConfig};
 use crate::pilot::Pilot;
 use crate::plant::{Plant, PlantError, PlantMeasurement};
@@ -24,7 +24,7 @@ impl Scheduled {
     /// `controller` with `gains` at rest at `first`, flying `schedule`; metrics over a run
     /// of `duration` s.
     pub fn new(
-        controller: &str,
+        controller: ControllerKind,
         gains: Gains,
         schedule: Vec<SetpointStep>,
         first: &PlantMeasurement,

@@ -1,7 +1,7 @@
 //! The core's own guarantees: decisions applied in the call that made them, one armed state.
 
 use super::*;
-use crate::control::registry::CONTROLLERS;
+use crate::control::registry::ControllerKind;
 use crate::link::InboundMessage;
 use crate::mav::Identity;
 use crate::params::ParamStore;
@@ -60,7 +60,7 @@ fn a_refused_controller_switch_is_reported_in_the_same_call() {
     let mut gains = Gains::default();
     gains.lqr.q = [0.0; 8];
     let mut core = core_with(gains);
-    let lqr = CONTROLLERS.iter().position(|c| *c == "lqr").expect("lqr") as f32;
+    let lqr = ControllerKind::Lqr.index() as f32;
     let d = core.handle(
         &from_gcs(MavMessage::PARAM_SET(PARAM_SET_DATA {
             param_value: lqr,
@@ -78,8 +78,8 @@ fn a_refused_controller_switch_is_reported_in_the_same_call() {
         "{said:?}"
     );
     assert_eq!(
-        core.pilot().controller_name(),
-        "it2",
+        core.pilot().controller(),
+        ControllerKind::It2,
         "the old controller flies on"
     );
     // The file write is asked for at the next tick, once, and its outcome releases the value.

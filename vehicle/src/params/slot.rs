@@ -7,7 +7,7 @@ use crate::control::adaptive::{AdaptiveAxisConfig, AdaptiveElevationConfig};
 use crate::control::asmc::AsmcAxisConfig;
 use crate::control::it2::It2AxisConfig;
 use crate::control::pid::PidAxisConfig;
-use crate::control::registry::{CONTROLLERS, Gains};
+use crate::control::registry::{ControllerKind, Gains};
 
 /// The field at `path` (a [`Binding::Gain`](super::table::Binding::Gain) path), or `None`
 /// when there is no number there (or the optional flight-reference limits are off).
@@ -74,12 +74,12 @@ pub fn gain_slot<'a>(g: &'a mut Gains, path: &str) -> Option<&'a mut f64> {
 
 /// The controllers a change at `path` can affect: its own section's controller, or every
 /// controller for the shared sections (autopilot, reference, estimator).
-pub fn affected(path: &str) -> &'static [&'static str] {
+pub fn affected(path: &str) -> &'static [ControllerKind] {
+    let all = &ControllerKind::ALL;
     let section = path.split('.').next().unwrap_or_default();
-    CONTROLLERS
-        .iter()
-        .position(|c| *c == section)
-        .map_or(CONTROLLERS, |i| &CONTROLLERS[i..=i])
+    section
+        .parse::<ControllerKind>()
+        .map_or(all, |k| &all[k.index()..=k.index()])
 }
 
 fn pick<'a, T>(axis: &str, [e, p, t]: [&'a mut T; 3]) -> Option<&'a mut T> {
@@ -210,10 +210,10 @@ mod tests {
 
     #[test]
     fn a_change_is_validated_by_the_controllers_it_can_affect() {
-        assert_eq!(affected("it2.elevation.k"), ["it2"]);
-        assert_eq!(affected("lqr.q.3"), ["lqr"]);
-        assert_eq!(affected("autopilot.signal_limit"), CONTROLLERS);
-        assert_eq!(affected("reference.omega_n"), CONTROLLERS);
+        assert_eq!(affected("it2.elevation.k"), [ControllerKind::It2]);
+        assert_eq!(affected("lqr.q.3"), [ControllerKind::Lqr]);
+        assert_eq!(affected("autopilot.signal_limit"), ControllerKind::ALL);
+        assert_eq!(affected("reference.omega_n"), ControllerKind::ALL);
         assert!(gain_slot(&mut Gains::default(), "it2.nope.k").is_none());
         assert!(gain_slot(&mut Gains::default(), "lqr.q.99").is_none());
     }

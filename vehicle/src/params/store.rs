@@ -8,7 +8,7 @@
 
 use super::slot::{self, gain_slot};
 use super::table::{Binding, Kind, PARAMS, ParamDef, Setting};
-use crate::control::registry::{self, CONTROLLERS, Gains};
+use crate::control::registry::{self, ControllerKind, Gains};
 use heli_protocol::FlightMode;
 use std::collections::BTreeMap;
 
@@ -115,6 +115,7 @@ pub struct ParamStore {
     gains: Gains,
     /// The gains the store started from: what "reset to defaults" returns to.
     base: Gains,
+    /// The active controller's index in [`ControllerKind::ALL`] (CTRL_TYPE's value).
     controller: usize,
     settings: BTreeMap<SettingKey, f64>,
     values: Vec<f64>,
@@ -153,20 +154,11 @@ impl ParamStore {
         store
     }
 
-    /// The same store with the active controller selected by name.
-    pub fn with_controller(mut self, name: &str) -> Result<Self, ParamError> {
-        let i =
-            CONTROLLERS
-                .iter()
-                .position(|c| *c == name)
-                .ok_or_else(|| ParamError::NotAccepted {
-                    name: "CTRL_TYPE".into(),
-                    value: f64::NAN,
-                    accepted: CONTROLLERS.join(", "),
-                })?;
-        self.controller = i;
+    /// The same store with `kind` the active controller.
+    pub fn with_controller(mut self, kind: ControllerKind) -> Self {
+        self.controller = kind.index();
         self.refresh();
-        Ok(self)
+        self
     }
 
     /// Every value back to its default (the starting gains, default settings, `it2`).
@@ -204,9 +196,9 @@ impl ParamStore {
         &self.gains
     }
 
-    /// Name of the active controller.
-    pub fn controller(&self) -> &'static str {
-        CONTROLLERS[self.controller]
+    /// The active controller.
+    pub fn controller(&self) -> ControllerKind {
+        ControllerKind::ALL[self.controller]
     }
 
     /// The vehicle settings in force, in SI units.
@@ -359,8 +351,8 @@ fn check_value(def: &ParamDef, value: f64) -> Result<(), ParamError> {
 fn with_gain(gains: &Gains, path: &str, value: f64) -> Result<Gains, String> {
     let mut next = gains.clone();
     *gain_slot(&mut next, path).ok_or_else(|| format!("no gain at {path}"))? = value;
-    for name in slot::affected(path) {
-        registry::build(name, &next).map_err(|e| e.to_string())?;
+    for kind in slot::affected(path) {
+        registry::build(*kind, &next).map_err(|e| e.to_string())?;
     }
     Ok(next)
 }
@@ -462,9 +454,9 @@ mod tests {
     #[test]
     fn controller_and_settings() {
         let mut s = ParamStore::default();
-        assert_eq!(s.controller(), "it2");
+        assert_eq!(s.controller(), ControllerKind::It2);
         assert_eq!(s.set_by_name("CTRL_TYPE", 1.0), Ok(Change::Controller));
-        assert_eq!(s.controller(), CONTROLLERS[1]);
+        assert_eq!(s.controller(), ControllerKind::T1);
         assert_eq!(s.settings().fs_gcs_action, Some(FlightMode::Hold));
         s.set_by_name("FS_GCS_ACTION", 4.0).unwrap();
         assert_eq!(s.settings().fs_gcs_action, Some(FlightMode::Land));
@@ -472,11 +464,9 @@ mod tests {
         assert_eq!(s.settings().fs_gcs_action, None);
         s.set_by_name("LAND_ELEV", -10.0).unwrap();
         assert!((s.settings().land_elevation - (-10f64).to_radians()).abs() < 1e-12);
-        let t = ParamStore::default()
-            .with_controller(CONTROLLERS[1])
-            .unwrap();
-        assert_eq!(t.controller(), CONTROLLERS[1]);
-        assert!(ParamStore::default().with_controller("nope").is_err());
+        let t = ParamStore::default().with_controller(ControllerKind::Lqr);
+        assert_eq!(t.controller(), ControllerKind::Lqr);
+        assert_eq!(t.value(0), Some(5.0));
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //!
 //! [`Gains`]: crate::control::registry::Gains
 
-use crate::control::registry::CONTROLLERS;
+use crate::control::registry::ControllerKind;
 use std::sync::LazyLock;
 
 /// Where a parameter's value lives.
@@ -16,7 +16,7 @@ pub enum Binding {
     /// A number inside `Gains`, by dotted path (`it2.elevation.k`, `estimator.bandwidth.0`).
     /// Its default is the checked-in tuned value in `Gains::default()`.
     Gain(String),
-    /// The active controller: an index into [`CONTROLLERS`].
+    /// The active controller: an index into [`ControllerKind::ALL`].
     Controller,
     /// A vehicle setting outside the control gains.
     Setting(Setting),
@@ -266,7 +266,7 @@ fn setting(
 }
 
 fn build() -> Vec<ParamDef> {
-    let controllers = CONTROLLERS
+    let controllers = ControllerKind::ALL
         .iter()
         .enumerate()
         .map(|(i, n)| format!("{i} {n}"))
@@ -276,7 +276,7 @@ fn build() -> Vec<ParamDef> {
         name: "CTRL_TYPE".into(),
         unit: "",
         min: 0.0,
-        max: (CONTROLLERS.len() - 1) as f64,
+        max: (ControllerKind::ALL.len() - 1) as f64,
         default: Some(0.0),
         kind: Kind::Integer,
         description: format!("active controller, switched live and bumplessly: {controllers}"),

@@ -9,7 +9,7 @@ pub mod fly;
 pub mod pacer;
 pub mod setup;
 
-use crate::control::registry::CONTROLLERS;
+use crate::control::registry::ControllerKind;
 use crate::link::Endpoint;
 use pacer::Speed;
 use std::path::PathBuf;
@@ -26,8 +26,8 @@ pub struct Args {
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=255), value_name = "N")]
     pub sysid: u8,
     /// Controller to fly with (overrides CTRL_TYPE from the parameter file)
-    #[arg(long, value_name = "C", value_parser = clap::builder::PossibleValuesParser::new(CONTROLLERS))]
-    pub controller: Option<String>,
+    #[arg(long, value_name = "C")]
+    pub controller: Option<ControllerKind>,
     /// Simulator profile: a built-in name (paper, rig) or a profile TOML file
     #[arg(long, default_value = "paper", value_name = "P")]
     pub profile: String,
@@ -97,7 +97,7 @@ pub struct RunConfig {
     /// Our system id.
     pub system_id: u8,
     /// Controller named on the command line, if any.
-    pub controller: Option<&'static str>,
+    pub controller: Option<ControllerKind>,
     /// Profile name or path.
     pub profile: String,
     /// Control period, s.
@@ -133,15 +133,6 @@ impl TryFrom<Args> for RunConfig {
                 RATE_RANGE.1
             );
         }
-        let controller = match a.controller {
-            None => None,
-            Some(c) => Some(*CONTROLLERS.iter().find(|k| **k == c).ok_or_else(|| {
-                anyhow::anyhow!(
-                    "--controller {c}: expected one of {}",
-                    CONTROLLERS.join(", ")
-                )
-            })?),
-        };
         Ok(Self {
             endpoints: if a.links.is_empty() {
                 crate::link::default_endpoints()
@@ -149,7 +140,7 @@ impl TryFrom<Args> for RunConfig {
                 a.links
             },
             system_id: a.sysid,
-            controller,
+            controller: a.controller,
             profile: a.profile,
             dt: 1.0 / a.rate,
             speed: a.speed,

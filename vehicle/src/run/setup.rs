@@ -2,6 +2,7 @@
 //! signals. Problems that must not stop the vehicle (a corrupt parameter file) come back as
 //! notes for stderr and STATUSTEXT; problems that must (an unreadable key) are errors.
 
+use crate::control::registry::ControllerKind;
 use crate::params::ParamStore;
 use crate::params::file::{self, ParamFileError};
 use anyhow::Context as _;
@@ -29,7 +30,7 @@ pub use crate::eval::run::profile_gains;
 pub fn load_params(
     profile: &Profile,
     path: Option<&Path>,
-    controller: Option<&str>,
+    controller: Option<ControllerKind>,
 ) -> StartParams {
     let mut store = ParamStore::new(profile_gains(profile));
     let mut notes = Vec::new();
@@ -52,10 +53,7 @@ pub fn load_params(
         }
     }
     if let Some(c) = controller {
-        match store.clone().with_controller(c) {
-            Ok(s) => store = s,
-            Err(e) => notes.push(e.to_string()),
-        }
+        store = store.with_controller(c);
     }
     StartParams {
         store,
@@ -123,18 +121,18 @@ mod tests {
         let s = load_params(&paper(), Some(&p), None);
         assert!(s.notes.is_empty());
         assert_eq!(s.persist.as_deref(), Some(p.as_path()));
-        assert_eq!(s.store.controller(), "it2");
+        assert_eq!(s.store.controller(), ControllerKind::It2);
     }
 
     #[test]
     fn a_corrupt_file_is_reported_kept_and_never_written() {
         let p = tmp("corrupt");
         std::fs::write(&p, "garbage [[[").unwrap();
-        let s = load_params(&paper(), Some(&p), Some("pid"));
+        let s = load_params(&paper(), Some(&p), Some(ControllerKind::Pid));
         assert_eq!(s.notes.len(), 1, "{:?}", s.notes);
         assert!(s.notes[0].contains("corrupt"));
         assert!(s.persist.is_none());
-        assert_eq!(s.store.controller(), "pid");
+        assert_eq!(s.store.controller(), ControllerKind::Pid);
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "garbage [[[");
     }
 
