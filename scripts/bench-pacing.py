@@ -5,10 +5,11 @@ Starts the release vehicle at `--speed 1` (100 Hz, disarmed: the pacer is the sa
 not), sets SR_ATTITUDE 100 Hz and records, for --seconds of wall time, each ATTITUDE's
 `time_boot_ms` and its arrival time (monotonic, taken right after `recv` of the raw datagram;
 `time_boot_ms` is read from the payload bytes so pymavlink's parse does not add jitter).
-Prints inter-arrival period error |Δarrival − 10 ms| p50/p99/max and drift (arrival elapsed −
-vehicle time elapsed) at the end, idle and, with --load, with a busy-loop process on the side.
+Prints inter-arrival period error |Δarrival − 10 ms| p50/p99/max, drift (arrival − vehicle
+time, median over the last tenth of the run minus median over the first tenth) and the load
+average, idle and, with --load, with a busy-loop process on the side; each --exe in turn.
 
-Run: tests/.venv/bin/python scripts/bench-pacing.py [--seconds 60] [--load] [--exe BIN]...
+Run: tests/.venv/bin/python scripts/bench-pacing.py [--seconds 60] [--load] [--exe BIN]... [--parallel]
 """
 
 import argparse
@@ -38,11 +39,24 @@ def main():
     ap.add_argument("--exe", action="append",
                     help="vehicle binary to measure (repeat: each in turn, for a side-by-side"
                          " comparison; default $HELI_VEHICLE_BIN or target/release)")
+    ap.add_argument("--parallel", action="store_true",
+                    help="measure the --exe binaries at the same time (one process each, ports"
+                         " --port, --port + 1, ...), so they see the same load")
     args = ap.parse_args()
     exes = args.exe or [os.environ.get("HELI_VEHICLE_BIN",
                                        str(sm.ROOT / "target/release/heli-vehicle"))]
-    for exe in exes:
-        measure(exe, args)
+    if not args.parallel:
+        for exe in exes:
+            measure(exe, args)
+        return
+    children = [subprocess.Popen(
+        [sys.executable, __file__, "--seconds", str(args.seconds), "--port", str(args.port + i),
+         "--exe", exe] + (["--load"] if args.load else []),
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        for i, exe in enumerate(exes)]
+    for child in children:
+        out, _ = child.communicate(timeout=args.seconds + 60)
+        print(out, end="")
 
 
 def measure(exe, args):
@@ -78,7 +92,11 @@ def measure(exe, args):
             sys.exit(f"only {len(rows)} ATTITUDE")
         err = [abs((b[1] - a[1]) / 1e6 - 10.0) for a, b in zip(rows, rows[1:])]
         vstep = [b[0] - a[0] for a, b in zip(rows, rows[1:])]
-        drift = (rows[-1][1] - rows[0][1]) / 1e6 - (rows[-1][0] - rows[0][0])
+        # Drift: how far arrival fell behind vehicle time from the first tenth of the run to the
+        # last (medians, so one late datagram at either end is not a drift).
+        lag = [r[1] / 1e6 - r[0] for r in rows]
+        tenth = max(1, len(lag) // 10)
+        drift = pct(lag[-tenth:], 50) - pct(lag[:tenth], 50)
         print(f"{exe}: {'loaded' if args.load else 'idle'}: {len(rows)} ATTITUDE in"
               f" {args.seconds:.0f} s;"
               f" period error p50 {pct(err, 50):.3f} ms p99 {pct(err, 99):.3f} ms"
