@@ -6,13 +6,14 @@
 # vehicle/gains/ablation/<variant>-<profile>-seed<S>.toml; scripts/seed-summary.py then
 # prints each variant's training and validation objectives (docs/control.md §4.4).
 #
-#   PER_GAIN [60]  SEEDS [1 2 3]  PROFILES [paper rig]  VARIANTS [full diagonal gravity free-tau]
+#   PER_GAIN [60]  SEEDS [1 2 3 4 5]  PROFILES [paper rig]  VARIANTS [full diagonal gravity constant free-tau]
+# (docs/control.md §4.6 was made with these, except `constant` under `rig`, not run)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PER_GAIN=${PER_GAIN:-60}
-SEEDS=${SEEDS:-1 2 3}
+SEEDS=${SEEDS:-1 2 3 4 5}
 PROFILES=${PROFILES:-paper rig}
-VARIANTS=${VARIANTS:-full diagonal gravity free-tau}
+VARIANTS=${VARIANTS:-full diagonal gravity constant free-tau}
 dir=vehicle/gains/ablation
 mkdir -p "$dir"
 cargo build --release --bin heli-vehicle
