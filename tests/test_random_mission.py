@@ -5,7 +5,9 @@ ELEVATION_BAND; travel within 0.035 rad) when its time is up, i.e. before the ne
 the pitch stays within 1.0 rad under `paper` (under `rig` see PITCH_LIMIT). Flown with a fixed seed list, so a failure
 replays exactly, at `--speed 20` rather than `max`: at lockstep speed the vehicle's clock runs so
 far ahead of a Python ground station that the upload's item timeout (0.25 s of vehicle time,
-5 retries) cancels the upload before the items arrive."""
+5 retries) cancels the upload before the items arrive. Even at 20x that timeout is 75 ms of wall
+time in all, which a loaded machine can outlast: the test then starts the upload again, as a
+ground station does when the vehicle cancels one (at most UPLOAD_ATTEMPTS times)."""
 
 import math
 import random
@@ -18,6 +20,7 @@ from vehicle_util import HOLD, arm, attitude_item, command, connect, mav, upload
 
 SEEDS = [1, 2, 3]
 SPEED = 20
+UPLOAD_ATTEMPTS = 5
 ITEMS = 6
 HOLD_S = 10.0
 # Largest |pitch| allowed. Under `rig` the target (inside the ±32° stops with margin) is not met
@@ -56,8 +59,15 @@ def test_random_mission_is_flown_item_by_item(vehicle, profile, seed):
     conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 23)
     mission = random_mission(seed)
     items = [attitude_item(i, HOLD_S, e, t) for i, (e, t) in enumerate(mission)]
-    ack = upload(conn, items)
-    assert ack is not None and ack.type == mav.MAV_MISSION_ACCEPTED, ack
+    acks = []
+    for _ in range(UPLOAD_ATTEMPTS):
+        acks.append(upload(conn, items))
+        if acks[-1] is not None and acks[-1].type == mav.MAV_MISSION_ACCEPTED:
+            break
+        for _ in range(100_000):  # what the cancelled attempt left queued (bounded)
+            if conn.recv_match(blocking=False) is None:
+                break
+    assert acks[-1] is not None and acks[-1].type == mav.MAV_MISSION_ACCEPTED, acks
     arm(conn)
     start = command(conn, mav.MAV_CMD_MISSION_START, 0, 0)
     assert start is not None and start.result == mav.MAV_RESULT_ACCEPTED, start
