@@ -72,9 +72,8 @@ pub mod weights {
     //! The adapted weights of the active controller in DEBUG_FLOAT_ARRAY messages.
     //!
     //! Layout: the controller's weights concatenated axis by axis in [`WEIGHT_AXES`] order
-    //! (elevation ε, travel ψ, pitch θ: the order the autopilot composes its loops, which is not
-    //! the ε, θ, ψ order of angles elsewhere; each controller has its own count per axis and the
-    //! messages do not carry the split), cut into chunks of [`WEIGHT_CHUNK`] floats. Chunk `k`
+    //! (elevation ε, pitch θ, travel ψ: the order of the angles everywhere else; each
+    //! controller has its own count per axis and the messages do not carry the split), cut into chunks of [`WEIGHT_CHUNK`] floats. Chunk `k`
     //! (from 0) goes out with `array_id = k + 1` and name [`WEIGHTS_NAME`]; the last chunk is
     //! padded with zeros.
 
@@ -92,14 +91,14 @@ pub mod weights {
     pub enum Axis {
         /// Elevation ε.
         Elevation,
-        /// Travel ψ.
-        Travel,
         /// Pitch θ.
         Pitch,
+        /// Travel ψ.
+        Travel,
     }
 
     /// The order of the axes in the concatenated weights.
-    pub const WEIGHT_AXES: [Axis; 3] = [Axis::Elevation, Axis::Travel, Axis::Pitch];
+    pub const WEIGHT_AXES: [Axis; 3] = [Axis::Elevation, Axis::Pitch, Axis::Travel];
 
     /// The messages carrying `weights` (stamped `time_usec`).
     pub fn chunks(weights: &[f64], time_usec: u64) -> Vec<DEBUG_FLOAT_ARRAY_DATA> {

@@ -169,12 +169,12 @@ fn state_panel(f: &mut Frame, area: Rect, v: &Vehicle, gcs: &Gcs, now: f64) {
     f.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-/// The weights split per axis as the vehicle sends them (ε, ψ, θ: three equal groups when
-/// the count divides by three), else one group.
+/// The weights split per axis as the vehicle sends them (ε, θ, ψ, the protocol's
+/// `WEIGHT_AXES`: three equal groups when the count divides by three), else one group.
 fn weight_groups(w: &[f64]) -> Vec<(&'static str, &[f64])> {
     if w.len() >= 3 && w.len().is_multiple_of(3) {
         let n = w.len() / 3;
-        vec![("ε", &w[..n]), ("ψ", &w[n..2 * n]), ("θ", &w[2 * n..])]
+        vec![("ε", &w[..n]), ("θ", &w[n..2 * n]), ("ψ", &w[2 * n..])]
     } else {
         vec![("w", w)]
     }

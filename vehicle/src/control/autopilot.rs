@@ -322,10 +322,12 @@ impl Controller for Decoupled {
         };
     }
 
+    /// Axis by axis in the ε, θ, ψ order of the angles
+    /// (`heli_protocol::telemetry::weights::WEIGHT_AXES`).
     fn weights(&self) -> Vec<f64> {
         let mut w = self.elevation.weights();
-        w.extend(self.travel.weights());
         w.extend(self.pitch.weights());
+        w.extend(self.travel.weights());
         w
     }
 }

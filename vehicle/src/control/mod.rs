@@ -174,7 +174,7 @@ pub trait Controller: Send {
     /// `last`, the output of the controller it replaces. Default: no state to preset.
     fn handover(&mut self, _last: &Output, _obs: &Observation, _reference: &Reference) {}
     /// Adapted parameters for plots and telemetry (fuzzy weights, adaptive estimates),
-    /// concatenated ε, ψ, θ; empty when the controller adapts nothing.
+    /// concatenated ε, θ, ψ; empty when the controller adapts nothing.
     fn weights(&self) -> Vec<f64> {
         Vec::new()
     }

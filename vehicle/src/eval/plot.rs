@@ -188,7 +188,7 @@ pub fn control_traces(samples: &[Sample]) -> Vec<Trace> {
         .collect()
 }
 
-/// The adapted weights split per axis: three equal groups (ε, ψ, θ, the order of
+/// The adapted weights split per axis: three equal groups (ε, θ, ψ, the order of
 /// `Controller::weights`) when the count divides by three, else one group. Empty when the
 /// controller adapts nothing.
 pub fn weight_groups(samples: &[Sample]) -> Vec<(String, Vec<Trace>)> {
@@ -201,8 +201,8 @@ pub fn weight_groups(samples: &[Sample]) -> Vec<(String, Vec<Trace>)> {
             3,
             &[
                 "elevation ε (roll) weights",
-                "travel ψ (yaw) weights",
                 "pitch θ weights",
+                "travel ψ (yaw) weights",
             ],
         )
     } else {

@@ -82,7 +82,7 @@ pub struct Sample {
     pub controls: [f64; 3],
     /// Rotor forces produced F_f, F_b, N.
     pub rotors: [f64; 2],
-    /// Adapted weights of the controller (ε, ψ, θ), empty when it adapts none.
+    /// Adapted weights of the controller (ε, θ, ψ), empty when it adapts none.
     pub weights: Vec<f64>,
 }
 
