@@ -31,6 +31,7 @@ TRIES = int(os.environ.get("HELI_NETEM_TRIES", "8"))  # transfers per test (rate
 STEP_RETRIES = 5  # sends of one protocol step before the GCS gives up (as heli-gcs: 4-5)
 STEP_TIMEOUT_S = 0.6
 SETTLE_S = 0.5  # longer than the slow HTB class holds a frame at these rates
+READ_ROUNDS = 3  # read-backs that verify a set: rounds of STEP_RETRIES + 1 sends
 
 
 @pytest.fixture(scope="module")
@@ -199,14 +200,21 @@ def test_param_set_through_20_percent_loss_is_acknowledged_or_keeps_the_old(net)
     acked = stale = 0
 
     def read():
+        # The test's instrument, not the transfer under test: a read that 6 sends could not get
+        # through 20 % loss each way (about 1 in 450 reads, ~2 % of runs) is asked again, up to
+        # READ_ROUNDS times, so the verdict is about the sets.
         def send():
             with conn.heli_lock:
                 conn.mav.param_request_read_send(1, 1, name.encode(), -1)
-        return retry(conn, send, "PARAM_VALUE", lambda m: m.param_id == name)
+        for _ in range(READ_ROUNDS):
+            m = retry(conn, send, "PARAM_VALUE", lambda m: m.param_id == name)
+            if m is not None:
+                return m
+        return None
 
     with heartbeats(conn, period=0.5):
         before = read()
-        assert before is not None, "PARAM_REQUEST_READ unanswered through 6 sends"
+        assert before is not None, "PARAM_REQUEST_READ unanswered through 18 sends"
         old = before.param_value
         for k in range(TRIES):
             want = 5.0 + (k + 1) % 2  # alternates 6, 5, 6 …
@@ -221,7 +229,7 @@ def test_param_set_through_20_percent_loss_is_acknowledged_or_keeps_the_old(net)
             ack = retry(conn, send, "PARAM_VALUE",
                         lambda m, w=want: m.param_id == name and math.isclose(m.param_value, w))
             now = read()
-            assert now is not None, "PARAM_REQUEST_READ unanswered through 6 sends"
+            assert now is not None, "PARAM_REQUEST_READ unanswered through 18 sends"
             if ack is not None:
                 acked += 1
                 if not math.isclose(now.param_value, want):
