@@ -1,6 +1,8 @@
 """Identity: what a ground station learns on connecting (HEARTBEAT, AUTOPILOT_VERSION,
 PROTOCOL_VERSION, AVAILABLE_MODES/CURRENT_MODE, SYS_STATUS, SYSTEM_TIME, TIMESYNC)."""
 
+import socket
+
 from conftest import drain
 from vehicle_util import STANDBY, command, connect, mav, wait_msg
 
@@ -106,8 +108,16 @@ def test_status_time_and_timesync(vehicle):
 def test_speed_max_still_serves_ground_stations(vehicle):
     v = vehicle(speed="max")
     conn = connect(v)
+    # At lockstep speed the telemetry outruns a Python reader: a large receive buffer, and the
+    # request retried as a ground station retries a command (confirmation + 1), because the
+    # ACK can be dropped by this client's own full socket buffer (seen once in CI).
+    conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 23)
     t0 = wait_msg(conn, "SYSTEM_TIME", timeout=5)
-    ack = command(conn, mav.MAV_CMD_REQUEST_MESSAGE, 148, timeout=5)
+    ack = None
+    for attempt in range(5):
+        ack = command(conn, mav.MAV_CMD_REQUEST_MESSAGE, 148, confirmation=attempt, timeout=2)
+        if ack is not None:
+            break
     assert ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED
     t1 = wait_msg(conn, "SYSTEM_TIME", timeout=5, cond=lambda m: m.time_boot_ms > t0.time_boot_ms)
     assert t1 is not None
