@@ -147,7 +147,8 @@ def test_setpoint_is_tracked_through_the_simulator_process(hil, transport, speed
     assert sim.proc.poll() is None, sim.output()
 
 
-@pytest.mark.parametrize("transport,speed", [("udp", "1"), ("udp", "max"), ("serial", "max")])
+@pytest.mark.parametrize("transport,speed", [("udp", "1"), ("udp", "max"), ("serial", "1"),
+                                             ("serial", "max")])
 def test_mission_is_flown_through_the_simulator_process(hil, transport, speed):
     v, sim = hil(transport=transport, speed=speed)
     conn = connect(v)
