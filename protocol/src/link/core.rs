@@ -198,6 +198,12 @@ impl LinkCore {
         self.key = key;
     }
 
+    /// Whether a message to [`Destination::All`] would reach anyone: a udpout target, or a
+    /// remembered udpin peer (under signing: an authenticated one).
+    pub fn has_audience(&self) -> bool {
+        self.peers.allowed(self.key.is_some()).next().is_some()
+    }
+
     /// Forget silent peers.
     pub fn expire(&mut self, now: Instant) {
         self.peers.expire(now);

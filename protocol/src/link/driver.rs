@@ -229,6 +229,13 @@ impl Link {
         self.core.take_forgotten()
     }
 
+    /// Whether a message to [`Destination::All`] would reach anyone now (silent peers are
+    /// forgotten first): a driver need not build what nobody would receive.
+    pub fn has_audience(&mut self) -> bool {
+        self.core.expire(now());
+        self.core.has_audience()
+    }
+
     /// Send `out` as MAVLink 2 (signed when a key is set) to `dest`.
     pub async fn send(&mut self, dest: Destination, out: &Outbound) {
         self.core.expire(now());

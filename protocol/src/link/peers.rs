@@ -151,14 +151,24 @@ impl PeerTable {
     /// Forget udpin peers silent for longer than the timeout; returns how many were forgotten.
     pub fn expire(&mut self, now: Instant) -> usize {
         let timeout = self.timeout;
-        let (keep, gone): (Vec<Peer>, Vec<Peer>) =
-            std::mem::take(&mut self.peers).into_iter().partition(|p| {
-                p.last_heard
-                    .is_some_and(|t| now.saturating_duration_since(t) <= timeout)
-            });
-        self.peers = keep;
-        for p in &gone {
-            self.note_forgotten(p.id);
+        let alive = |p: &Peer| {
+            p.last_heard
+                .is_some_and(|t| now.saturating_duration_since(t) <= timeout)
+        };
+        // Called on every send: nothing is allocated unless someone goes.
+        if self.peers.iter().all(alive) {
+            return 0;
+        }
+        let mut gone = Vec::new();
+        self.peers.retain(|p| {
+            let keep = alive(p);
+            if !keep {
+                gone.push(p.id);
+            }
+            keep
+        });
+        for &id in &gone {
+            self.note_forgotten(id);
         }
         gone.len()
     }

@@ -319,6 +319,45 @@ fn silent_peers_are_forgotten() {
 }
 
 #[test]
+fn the_audience_is_whoever_a_message_to_all_would_reach() {
+    let t0 = Instant::now();
+    let udpin_only = |signing| {
+        LinkCore::new(&LinkConfig {
+            signing,
+            ..LinkConfig::new(vec![Endpoint::UdpIn(addr(14560))])
+        })
+    };
+    // A udpout target is always an audience.
+    assert!(LinkCore::new(&config(None)).has_audience());
+    let mut core = udpin_only(None);
+    assert!(!core.has_audience());
+    core.on_datagram(
+        0,
+        addr(5000),
+        &gcs_frame(&heartbeat(), None, 0),
+        t0,
+        UNIX_US,
+    );
+    assert!(core.has_audience());
+    core.expire(t0 + Duration::from_secs(11));
+    assert!(!core.has_audience());
+    assert_eq!(core.take_forgotten().len(), 1);
+    // Under signing, an unsigned (allowed) heartbeat makes a peer that gets nothing.
+    let mut core = udpin_only(Some(key()));
+    core.on_datagram(
+        0,
+        addr(5000),
+        &gcs_frame(&heartbeat(), None, 0),
+        t0,
+        UNIX_US,
+    );
+    assert!(!core.has_audience());
+    let signed = gcs_frame(&heartbeat(), Some(key()), 1);
+    core.on_datagram(0, addr(5000), &signed, t0, UNIX_US);
+    assert!(core.has_audience());
+}
+
+#[test]
 fn datagrams_on_a_udpout_socket_belong_to_its_target() {
     let mut core = LinkCore::new(&config(None));
     let r = core.on_datagram(

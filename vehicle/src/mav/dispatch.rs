@@ -290,15 +290,37 @@ impl ProtocolMachine {
     /// Once per control period at vehicle time `now`: modes, failsafe, mission, protocol
     /// timeouts and the telemetry streams. Returns what to send.
     pub fn tick(&mut self, now: f64, snap: &Snapshot) -> Vec<(Destination, Outbound)> {
+        self.tick_heard(now, snap, true)
+    }
+
+    /// [`Self::tick`] told whether anyone would receive the telemetry streams: with `heard`
+    /// false (no ground station to send to) the streams advance on their schedule exactly
+    /// as they do when sent, but their messages are not built (they would go nowhere).
+    /// Everything else (STATUSTEXT, mission replies, the failsafe) is unchanged.
+    pub fn tick_heard(
+        &mut self,
+        now: f64,
+        snap: &Snapshot,
+        heard: bool,
+    ) -> Vec<(Destination, Outbound)> {
         self.now = now;
         self.flight_tick(snap);
         let r = self.missions.tick(now);
         self.mission_replies((r, MissionChange::None));
-        for (dest, msg) in self.streams.due_to(now) {
-            for m in self.stream_message(msg, snap) {
-                self.out.push((dest.clone(), Outbound::Message(m)));
+        if heard {
+            for (dest, msg) in self.streams.due_to(now) {
+                for m in self.stream_message(msg, snap) {
+                    self.out.push((dest.clone(), Outbound::Message(m)));
+                }
             }
+        } else {
+            self.streams.skip_due(now);
         }
         self.take_out()
+    }
+
+    /// Whether stream `msg` goes out at the next [`Self::tick`] at `now` (to anyone).
+    pub fn stream_due(&self, msg: u32, now: f64) -> bool {
+        self.streams.is_due(msg, now)
     }
 }

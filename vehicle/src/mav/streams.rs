@@ -234,6 +234,25 @@ impl Streams {
         out
     }
 
+    /// Advance every stream due at `now` as [`Streams::due_to`] does, without saying where
+    /// each goes (nobody to send to).
+    pub fn skip_due(&mut self, now: f64) {
+        let own = self.overrides.iter_mut().map(|(_, s)| s);
+        for s in self.streams.iter_mut().chain(own) {
+            advance(s, now);
+        }
+    }
+
+    /// Whether stream `msg` is due at `now` for anyone (its default schedule or an
+    /// override), without advancing it.
+    pub fn is_due(&self, msg: u32, now: f64) -> bool {
+        let own = self.overrides.iter().map(|(_, s)| s);
+        self.streams
+            .iter()
+            .chain(own)
+            .any(|s| s.msg == msg && due(s, now))
+    }
+
     /// Whether `msg` is a stream at all.
     pub fn knows(&self, msg: u32) -> bool {
         self.streams.iter().any(|s| s.msg == msg)
@@ -308,7 +327,7 @@ impl Streams {
 /// instead of bursting when it fell more than one interval behind).
 fn advance(s: &mut Stream, now: f64) -> bool {
     let Some(dt) = s.interval else { return false };
-    if now + EPS < s.next_due {
+    if !due(s, now) {
         return false;
     }
     s.next_due += dt;
@@ -316,6 +335,11 @@ fn advance(s: &mut Stream, now: f64) -> bool {
         s.next_due = now + dt;
     }
     true
+}
+
+/// Whether `s` is on and due at `now`.
+fn due(s: &Stream, now: f64) -> bool {
+    s.interval.is_some() && now + EPS >= s.next_due
 }
 
 /// An interval as GET_MESSAGE_INTERVAL reports it: µs, −1 when off.

@@ -52,6 +52,11 @@ pub struct Inputs<'a> {
     pub plant: PlantFaults,
     /// Peers the link forgot since the last step.
     pub forgotten: &'a [PeerId],
+    /// Nobody would receive a message sent now: no udpout target and no remembered (under
+    /// signing: authenticated) udpin peer. The telemetry streams are then not built (their
+    /// schedules advance all the same, so a ground station that connects later sees the same
+    /// telemetry at the same times); every other outbound message is still returned.
+    pub nobody_listening: bool,
 }
 
 /// What the rotors do until the next step.

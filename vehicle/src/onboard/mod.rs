@@ -32,6 +32,7 @@ use crate::control::registry::Gains;
 use crate::eval::metrics::{ErrorBasis, MetricsAccumulator, MetricsConfig, TickSignals};
 use crate::health::{Counters, Health, HealthMonitor};
 use crate::link::Inbound;
+use crate::mav::streams::id::DEBUG_FLOAT_ARRAY;
 use crate::mav::{Effect, Persistence, ProtocolMachine, Snapshot};
 use crate::pilot::Pilot;
 use crate::plant::monitor::Monitor;
@@ -70,6 +71,15 @@ pub fn fly_period(
     let signals = TickSignals::of(m.t, &pilot.reference(), &out, basis);
     metrics.add(&signals, dt);
     (out, signals)
+}
+
+/// `more` after `out` (taking `more`'s buffer when `out` is empty, as it mostly is).
+fn append<T>(out: &mut Vec<T>, mut more: Vec<T>) {
+    if out.is_empty() {
+        *out = more;
+    } else {
+        out.append(&mut more);
+    }
 }
 
 /// The metrics of a flight: since arming, with no end known.
@@ -159,6 +169,12 @@ impl VehicleCore {
     }
 
     fn snapshot(&self) -> Snapshot {
+        self.snapshot_with(true)
+    }
+
+    /// The snapshot, with the adapted weights only if `weights` (they are read only by the
+    /// DEBUG_FLOAT_ARRAY stream, and copying them out costs more than the rest together).
+    fn snapshot_with(&self, weights: bool) -> Snapshot {
         let m = &self.measured;
         Snapshot {
             angles: m.angles,
@@ -166,7 +182,11 @@ impl VehicleCore {
             reference: self.pilot.reference(),
             output: self.last,
             errors: self.signals.errors,
-            weights: self.pilot.weights(),
+            weights: if weights {
+                self.pilot.weights()
+            } else {
+                Vec::new()
+            },
             zeta_e: self.metrics.zeta().0,
             zeta_c: self.metrics.zeta().1,
             health: self.health,
@@ -224,8 +244,11 @@ impl VehicleCore {
             d.requests.push(Request::SaveParams(self.param_values()));
         }
         self.measured = input.measurement;
-        let snap = self.snapshot();
-        d.outbound.extend(self.protocol.tick(now, &snap));
+        // With nobody to send to, the streams are not built; the weights are copied out only
+        // on the ticks DEBUG_FLOAT_ARRAY goes out.
+        let heard = !input.nobody_listening;
+        let snap = self.snapshot_with(heard && self.protocol.stream_due(DEBUG_FLOAT_ARRAY, now));
+        append(&mut d.outbound, self.protocol.tick_heard(now, &snap, heard));
         self.apply_effects(&mut d);
         let rotors = self.control(dt, &mut d);
         StepOut {

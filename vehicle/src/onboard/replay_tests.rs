@@ -115,6 +115,10 @@ struct Rig {
     /// Per tick: plant time, measured angles and the rotor command, as bits.
     trajectory: Vec<(u64, [u64; 3], Rotors)>,
     saves: usize,
+    /// Ticks stepped as if nobody listened ([`Inputs::nobody_listening`]).
+    mute: std::ops::Range<u64>,
+    /// What each step returned to send.
+    stepped: Vec<Vec<(crate::link::Destination, Outbound)>>,
 }
 
 impl Rig {
@@ -158,6 +162,8 @@ impl Rig {
             sent: Vec::new(),
             trajectory: Vec::new(),
             saves: 0,
+            mute: 0..0,
+            stepped: Vec::new(),
         }
     }
 
@@ -203,9 +209,11 @@ impl Rig {
             link: self.link.stats(),
             plant: self.plant.faults(),
             forgotten: &forgotten,
+            nobody_listening: self.mute.contains(&k),
             ..Default::default()
         };
         let out = self.core.step(&input, k as f64 * DT, DT);
+        self.stepped.push(out.decided.outbound.clone());
         self.execute(out.decided, k);
         self.trajectory.push((
             self.m.t.to_bits(),
@@ -223,7 +231,13 @@ impl Rig {
 
 /// The recorded flight: the rig after it and the `.tlog` of every inbound frame.
 fn record() -> (Rig, Vec<u8>) {
+    record_muted(0..0)
+}
+
+/// [`record`] with the ticks `mute` stepped as if nobody listened.
+fn record_muted(mute: std::ops::Range<u64>) -> (Rig, Vec<u8>) {
     let mut rig = Rig::new(SEED);
+    rig.mute = mute;
     let mut gcs = Encoder::new(255, 190);
     let mut seq = 0u8;
     let mut tlog = Vec::new();
@@ -323,4 +337,36 @@ fn a_recorded_flight_replays_bit_for_bit() {
     // Another seed's sensor noise is another flight: the comparison can fail.
     let other = replay(&tlog, SEED + 1);
     assert!(other.trajectory != flown.trajectory);
+}
+
+#[test]
+fn a_flight_nobody_listens_to_flies_the_same_and_its_streams_resume_on_schedule() {
+    let (flown, _) = record();
+    // Muted from before arming to after the controller switch and the second set-point.
+    let mute = 50..900;
+    let (muted, _) = record_muted(mute.clone());
+    assert!(muted.trajectory == flown.trajectory, "trajectory differs");
+    let is_stream = |o: &Outbound| crate::mav::streams::STREAMS.contains(&o.message_id());
+    let mut dropped = 0;
+    for (k, (a, b)) in flown.stepped.iter().zip(&muted.stepped).enumerate() {
+        if mute.contains(&(k as u64)) {
+            // Only the telemetry streams are left out; STATUSTEXT, ACKs... are not.
+            let kept: Vec<_> = a.iter().filter(|(_, o)| !is_stream(o)).cloned().collect();
+            assert_eq!(b, &kept, "tick {k}");
+            dropped += a.len() - kept.len();
+        } else {
+            assert_eq!(a, b, "tick {k}");
+        }
+    }
+    assert!(
+        dropped > 1000,
+        "the muted ticks had streams to leave out: {dropped}"
+    );
+    assert!(
+        flown.stepped[mute.end as usize..]
+            .iter()
+            .flatten()
+            .any(|(_, o)| o.message_id() == crate::mav::streams::id::DEBUG_FLOAT_ARRAY),
+        "the weights stream resumes"
+    );
 }

@@ -119,6 +119,8 @@ pub struct ParamStore {
     controller: usize,
     settings: BTreeMap<SettingKey, f64>,
     values: Vec<f64>,
+    /// [`ParamStore::settings`] of `settings`, recomputed on every change (read every tick).
+    cached: Settings,
 }
 
 /// `Setting` as an ordered map key.
@@ -147,6 +149,7 @@ impl ParamStore {
             base: gains.clone(),
             gains,
             controller: 0,
+            cached: settings_of(&settings),
             settings,
             values: Vec::new(),
         };
@@ -203,28 +206,7 @@ impl ParamStore {
 
     /// The vehicle settings in force, in SI units.
     pub fn settings(&self) -> Settings {
-        let g = |s: Setting| self.settings.get(&key(s)).copied().unwrap_or(0.0);
-        let rad = |s: Setting| g(s).to_radians();
-        use Setting::*;
-        Settings {
-            fs_gcs_timeout: g(FsGcsTimeout),
-            fs_gcs_action: match g(FsGcsAction) as u32 {
-                0 => None,
-                m => FlightMode::from_custom_mode(m),
-            },
-            elevation_min: rad(EnvElevMin),
-            elevation_max: rad(EnvElevMax),
-            travel_max: rad(EnvTravelMax),
-            land_elevation: rad(LandElevation),
-            land_tolerance: rad(LandTolerance),
-            rates: StreamRates {
-                attitude: g(SrAttitude),
-                attitude_target: g(SrAttitudeTarget),
-                actuator: g(SrActuator),
-                debug: g(SrDebug),
-                sys_status: g(SrSysStatus),
-            },
-        }
+        self.cached
     }
 
     /// Set the parameter at `index` to `value`; on refusal nothing changes.
@@ -298,6 +280,7 @@ impl ParamStore {
 
     /// Recompute the cached values from gains, controller and settings.
     fn refresh(&mut self) {
+        self.cached = settings_of(&self.settings);
         let mut scratch = self.gains.clone();
         self.values = PARAMS
             .iter()
@@ -307,6 +290,32 @@ impl ParamStore {
                 Binding::Gain(path) => gain_slot(&mut scratch, path).map_or(f64::NAN, |v| *v),
             })
             .collect();
+    }
+}
+
+/// The settings in SI units from their parameter values (a missing one reads 0).
+fn settings_of(settings: &BTreeMap<SettingKey, f64>) -> Settings {
+    let g = |s: Setting| settings.get(&key(s)).copied().unwrap_or(0.0);
+    let rad = |s: Setting| g(s).to_radians();
+    use Setting::*;
+    Settings {
+        fs_gcs_timeout: g(FsGcsTimeout),
+        fs_gcs_action: match g(FsGcsAction) as u32 {
+            0 => None,
+            m => FlightMode::from_custom_mode(m),
+        },
+        elevation_min: rad(EnvElevMin),
+        elevation_max: rad(EnvElevMax),
+        travel_max: rad(EnvTravelMax),
+        land_elevation: rad(LandElevation),
+        land_tolerance: rad(LandTolerance),
+        rates: StreamRates {
+            attitude: g(SrAttitude),
+            attitude_target: g(SrAttitudeTarget),
+            actuator: g(SrActuator),
+            debug: g(SrDebug),
+            sys_status: g(SrSysStatus),
+        },
     }
 }
 

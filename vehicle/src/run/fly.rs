@@ -31,6 +31,13 @@ use heli_protocol::ids;
 use std::future::Future;
 use std::path::PathBuf;
 
+/// At `--speed max`, the ticks run between two turns of the network (the reader tasks, the
+/// shutdown signal). A turn costs a system call and more instructions than the vehicle core's
+/// own overhead per tick; 16 ticks are 30–50 µs of wall time at 5000× real time, far below
+/// anything a ground station could notice. Messages still take effect at a tick boundary,
+/// as at every speed (which tick is the wall clock's business at `max`, as it always was).
+pub const LOCKSTEP_POLL_TICKS: u64 = 16;
+
 /// What a finished run reports.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Summary {
@@ -193,14 +200,17 @@ pub async fn fly(
                 }
             }
             None => {
-                // Lockstep: serve whatever has arrived, then let the network run once.
+                // Lockstep: every LOCKSTEP_POLL_TICKS ticks, let the network run once (and
+                // look for a shutdown), then serve whatever has arrived.
+                if ticks.is_multiple_of(LOCKSTEP_POLL_TICKS) {
+                    tokio::select! {
+                        biased;
+                        _ = &mut shutdown => break 'run,
+                        _ = tokio::task::yield_now() => {}
+                    }
+                }
                 while let Some(inbound) = f.link.try_recv() {
                     f.inbound(&inbound, now + dt).await;
-                }
-                tokio::select! {
-                    biased;
-                    _ = &mut shutdown => break 'run,
-                    _ = tokio::task::yield_now() => {}
                 }
             }
         }
@@ -225,6 +235,7 @@ impl Driver {
             reanchored,
             plant: self.plant.faults(),
             forgotten: &forgotten,
+            nobody_listening: !self.link.has_audience(),
         };
         let out = self.core.step(&input, now, dt);
         self.execute(out.decided).await;
