@@ -19,6 +19,22 @@ def free_udp_port():
         return s.getsockname()[1]
 
 
+def udp_socket(port):
+    """(rx_queue bytes, drops) of the socket bound to local UDP `port`, from /proc/net/udp:
+    the kernel's own count of the datagrams it dropped at that socket (a full receive buffer).
+    None when no such socket (or no /proc)."""
+    try:
+        with open("/proc/net/udp") as f:
+            lines = f.readlines()[1:]
+    except OSError:
+        return None
+    for line in lines:
+        cols = line.split()
+        if cols[1].endswith(f":{port:04X}"):
+            return int(cols[4].split(":")[1], 16), int(cols[12])
+    return None
+
+
 def stop(proc, timeout=10.0):
     """Terminate `proc`, and kill it if it has not exited within `timeout` s."""
     proc.terminate()

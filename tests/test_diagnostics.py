@@ -6,8 +6,9 @@ import subprocess
 import time
 from pathlib import Path
 
+import proc_util
 from conftest import heartbeats, send_heartbeat
-from vehicle_util import connect, mav, wait_msg, wait_text
+from vehicle_util import command, connect, mav, wait_msg, wait_text
 
 CORRUPT = "garbage [[[\n"
 
@@ -125,3 +126,56 @@ def test_unusable_parameter_file_is_reminded_to_a_late_ground_station(vehicle, t
         text = wait_text(conn, "parameter file unusable", timeout=10)
     assert text is not None, v.output()
     assert text.severity == mav.MAV_SEVERITY_ERROR
+
+
+# The default streams (ATTITUDE, ATTITUDE_TARGET, ACTUATOR_OUTPUT_STATUS, DEBUG_FLOAT_ARRAY,
+# NAMED_VALUE_FLOAT, SYSTEM_TIME, MISSION_CURRENT, CURRENT_MODE): off for one ground station.
+STREAMS = [30, 83, 375, 350, 251, 2, 42, 436]
+
+
+def test_param_set_flood_every_set_is_answered_or_counted_as_dropped(vehicle):
+    """Issue 10: at 5000-8000 PARAM_SET/s some sets were neither answered nor reported. Every
+    set must be answered with PARAM_VALUE or counted in SYS_STATUS errors_comm (the kernel's
+    drops at the vehicle's full socket, SO_RXQ_OVFL), and the vehicle's count must be the
+    kernel's (/proc/net/udp). This client's own socket is large and hears nothing but the
+    replies, SYS_STATUS and HEARTBEAT, and its kernel drops are checked too: they were the
+    unexplained part (docs/reliability.md)."""
+    v = vehicle()
+    conn = connect(v)
+    conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 23)
+    for mid in STREAMS:
+        ack = command(conn, mav.MAV_CMD_SET_MESSAGE_INTERVAL, mid, -1)
+        assert ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED, (mid, ack)
+    ss = wait_msg(conn, "SYS_STATUS", timeout=3)
+    assert ss is not None
+    reported0, me = ss.errors_comm, conn.port.getsockname()[1]
+    kernel0, mine0 = proc_util.udp_socket(v.port), proc_util.udp_socket(me)
+    assert kernel0 is not None and mine0 is not None, "no /proc/net/udp"
+    n = 3000  # as fast as this process sends: far beyond what the debug vehicle reads
+    for i in range(n):
+        conn.mav.param_set_send(1, 1, b"REF_WN", 2.0 + (i % 100) * 0.01, 9)
+    answered, reported, beats = 0, 0, 0
+    deadline, beat = time.monotonic() + 20, 0.0
+    for _ in range(1_000_000):
+        if time.monotonic() >= deadline or answered + reported >= n:
+            break
+        # The kernel's drop count reaches the vehicle with its next datagram that gets in.
+        if time.monotonic() >= beat:
+            send_heartbeat(conn)
+            beat, beats = time.monotonic() + 0.5, beats + 1
+        m = conn.recv_match(type=["PARAM_VALUE", "SYS_STATUS"], blocking=True, timeout=0.2)
+        if m is not None and m.get_type() == "PARAM_VALUE":
+            answered += 1
+        elif m is not None:
+            reported = m.errors_comm - reported0
+    kernel, mine = proc_util.udp_socket(v.port), proc_util.udp_socket(me)
+    dropped_at_vehicle, dropped_here = kernel[1] - kernel0[1], mine[1] - mine0[1]
+    figures = (f"sent {n}, answered {answered}, reported dropped {reported}, kernel dropped "
+               f"{dropped_at_vehicle} at the vehicle and {dropped_here} here, {beats} heartbeats")
+    print(figures)
+    assert dropped_here == 0, figures
+    assert dropped_at_vehicle > 0, f"the flood did not overflow the vehicle's socket: {figures}"
+    # The vehicle reports exactly what its kernel dropped, and that may include some of our
+    # heartbeats (never answered): every set is answered or reported, nothing else.
+    assert reported == dropped_at_vehicle, figures
+    assert n <= answered + reported <= n + beats, figures
