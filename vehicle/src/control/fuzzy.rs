@@ -92,6 +92,13 @@ impl InputSets {
 
     /// Lower and upper grade of `x` in set `i`.
     fn grade(&self, i: usize, x: f64) -> (f64, f64) {
+        let (lower, upper) = self.shapes(i);
+        (lower.grade(x), upper.grade(x))
+    }
+
+    /// The lower and upper MF of set `i`: the apex on its centre, the upper MF's feet on
+    /// the neighbouring centres, the lower MF's pulled in by the footprint.
+    fn shapes(&self, i: usize) -> (Triangle, Triangle) {
         let c = &self.centres;
         let (lo_u, lo_l) = if i == 0 {
             (f64::NEG_INFINITY, f64::NEG_INFINITY)
@@ -105,7 +112,94 @@ impl InputSets {
             let d = c[i + 1] - c[i];
             (c[i + 1], c[i] + (1.0 - self.fou) * d)
         };
-        (triangle(x, lo_l, c[i], hi_l), triangle(x, lo_u, c[i], hi_u))
+        (
+            Triangle::new(lo_l, c[i], hi_l),
+            Triangle::new(lo_u, c[i], hi_u),
+        )
+    }
+}
+
+/// The consequents a sparse regressor can make non-zero: at most the 2 × 2 firing rules
+/// (fewer when rules share a consequent), ascending.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Active {
+    index: [usize; 4],
+    len: usize,
+}
+
+impl Active {
+    /// Add consequent `k`; the rules are visited in an order that never decreases the
+    /// index (row-major for [`RuleTable::Full`], by level for [`RuleTable::Diagonal`]), so a
+    /// repeat is the last one added.
+    fn push(&mut self, k: usize) {
+        debug_assert!(self.len == 0 || self.index[self.len - 1] <= k);
+        if self.len == 0 || self.index[self.len - 1] != k {
+            self.index[self.len] = k;
+            self.len += 1;
+        }
+    }
+
+    /// The indices, ascending.
+    pub fn indices(&self) -> &[usize] {
+        &self.index[..self.len]
+    }
+}
+
+/// A triangle with feet `a`, `c` and apex `b` (an infinite foot makes a shoulder), its
+/// slopes' denominators computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Triangle {
+    a: f64,
+    b: f64,
+    c: f64,
+    /// b − a.
+    rise: f64,
+    /// c − b.
+    fall: f64,
+}
+
+impl Triangle {
+    fn new(a: f64, b: f64, c: f64) -> Self {
+        Self {
+            a,
+            b,
+            c,
+            rise: b - a,
+            fall: c - b,
+        }
+    }
+
+    /// The grade of `x`.
+    #[inline]
+    fn grade(&self, x: f64) -> f64 {
+        if x <= self.b {
+            if self.a.is_infinite() {
+                1.0
+            } else {
+                ((x - self.a) / self.rise).clamp(0.0, 1.0)
+            }
+        } else if self.c.is_infinite() {
+            1.0
+        } else {
+            ((self.c - x) / self.fall).clamp(0.0, 1.0)
+        }
+    }
+}
+
+/// The five sets of an [`InputSets`] with every foot computed once: (lower, upper) MF.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Shapes {
+    inner: [f64; SETS - 2],
+    sets: [(Triangle, Triangle); SETS],
+}
+
+impl Shapes {
+    fn new(s: &InputSets) -> Self {
+        let c = &s.centres;
+        Self {
+            inner: [c[1], c[2], c[3]],
+            sets: std::array::from_fn(|i| s.shapes(i)),
+        }
     }
 
     /// The two sets that can be non-zero at `x`: the index `k` of the first and the
@@ -113,30 +207,57 @@ impl InputSets {
     /// the neighbouring centres, so for c_k ≤ x ≤ c_{k+1} all other sets are zero; left of c_0
     /// (right of c_4) the pair is (0, 1) ((3, 4)), the inner one then being zero. `None` for
     /// NaN.
+    #[inline]
     fn bracket(&self, x: f64) -> Option<(usize, [(f64, f64); 2])> {
         if x.is_nan() {
             return None;
         }
-        let above = self.centres[1..SETS - 1]
-            .iter()
-            .filter(|&&c| c <= x)
-            .count();
-        Some((above, [self.grade(above, x), self.grade(above + 1, x)]))
+        let k = self.inner.iter().filter(|&&c| c <= x).count();
+        let g = |(l, u): &(Triangle, Triangle)| (l.grade(x), u.grade(x));
+        Some((k, [g(&self.sets[k]), g(&self.sets[k + 1])]))
     }
 }
 
-/// Triangle with feet `a`, `c` and apex `b` (an infinite foot makes a shoulder).
-fn triangle(x: f64, a: f64, b: f64, c: f64) -> f64 {
-    if x <= b {
-        if a.is_infinite() {
-            1.0
-        } else {
-            ((x - a) / (b - a)).clamp(0.0, 1.0)
+/// The sparse regressor of a [`FuzzySystem`], its sets' feet and slopes computed once (what
+/// a controller keeps; bit-identical to [`FuzzySystem::regressor`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SparseRegressor {
+    error: Shapes,
+    rate: Shapes,
+    rules: RuleTable,
+}
+
+impl SparseRegressor {
+    /// Precompute `f`'s sets.
+    pub fn new(f: &FuzzySystem) -> Self {
+        Self {
+            error: Shapes::new(&f.error),
+            rate: Shapes::new(&f.rate),
+            rules: f.rules,
         }
-    } else if c.is_infinite() {
-        1.0
-    } else {
-        ((c - x) / (c - b)).clamp(0.0, 1.0)
+    }
+
+    /// [`FuzzySystem::regressor`], also returning which entries of `out` can be
+    /// non-zero: at most four, ascending. Every other entry is written as zero. `None` (and
+    /// `out` untouched) for a NaN input.
+    pub fn regressor_active(&self, e: f64, de: f64, out: &mut [f64]) -> Option<Active> {
+        let ((ke, ge), (kr, gr)) = (self.error.bracket(e)?, self.rate.bracket(de)?);
+        let su = (ge[0].1 + ge[1].1) * (gr[0].1 + gr[1].1);
+        let sl = (ge[0].0 + ge[1].0) * (gr[0].0 + gr[1].0);
+        let iu = 0.5 / su;
+        let il = if sl > 0.0 { 0.5 / sl } else { 0.0 };
+        out.iter_mut().for_each(|o| *o = 0.0);
+        let mut active = Active::default();
+        for (a, &(el, eu)) in ge.iter().enumerate() {
+            for (b, &(rl, ru)) in gr.iter().enumerate() {
+                let pu = eu * ru * iu;
+                let pl = if sl > 0.0 { el * rl * il } else { pu };
+                let k = self.rules.index(ke + a, kr + b);
+                out[k] += pu + pl;
+                active.push(k);
+            }
+        }
+        Some(active)
     }
 }
 
@@ -198,21 +319,11 @@ impl FuzzySystem {
     /// to the dense evaluation over all 25 rules to rounding (property-tested); NaN inputs
     /// take the dense path (and give NaN).
     pub fn regressor(&self, e: f64, de: f64, out: &mut [f64]) {
-        let (Some((ke, ge)), Some((kr, gr))) = (self.error.bracket(e), self.rate.bracket(de))
-        else {
-            return self.regressor_dense(e, de, out);
-        };
-        let su = (ge[0].1 + ge[1].1) * (gr[0].1 + gr[1].1);
-        let sl = (ge[0].0 + ge[1].0) * (gr[0].0 + gr[1].0);
-        let iu = 0.5 / su;
-        let il = if sl > 0.0 { 0.5 / sl } else { 0.0 };
-        out.iter_mut().for_each(|o| *o = 0.0);
-        for (a, &(el, eu)) in ge.iter().enumerate() {
-            for (b, &(rl, ru)) in gr.iter().enumerate() {
-                let pu = eu * ru * iu;
-                let pl = if sl > 0.0 { el * rl * il } else { pu };
-                out[self.rules.index(ke + a, kr + b)] += pu + pl;
-            }
+        if SparseRegressor::new(self)
+            .regressor_active(e, de, out)
+            .is_none()
+        {
+            self.regressor_dense(e, de, out);
         }
     }
 

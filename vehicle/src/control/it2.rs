@@ -11,7 +11,7 @@
 //! Table 2's K read as Remark 2's start-up gains (see docs/control.md for every reading).
 
 use super::autopilot::{AutopilotConfig, Decoupled};
-use super::fuzzy::{FuzzySystem, InputSets, RuleTable};
+use super::fuzzy::{Active, FuzzySystem, InputSets, RuleTable, SparseRegressor};
 use super::{AxisInput, AxisLaw, Controller, FreeGain, Limits, Tunable, lyapunov};
 use serde::{Deserialize, Serialize};
 
@@ -363,13 +363,28 @@ pub struct It2Law {
     weight_limit: f64,
     freeze_when_saturated: bool,
     fuzzy: FuzzySystem,
+    /// `fuzzy`'s sparse regressor, precomputed.
+    sparse: SparseRegressor,
     /// Fuzzy consequents (the rule table's outputs); with a gravity term its weight follows.
     rules: usize,
     gravity: Option<GravityTerm>,
     weights: Vec<f64>,
-    /// The weights before the last adaptation step (for the saturation freeze).
-    previous: Vec<f64>,
+    /// The weights the last adaptation step moved and their values before it (for the
+    /// saturation freeze): every other weight was left as it was.
+    previous: Moved,
     phi: Vec<f64>,
+}
+
+/// Weights one adaptation step moved: index and value before the step, ascending by index.
+/// At most the four consequents a sparse regressor can make non-zero plus the gravity
+/// weight; `all` when the step moved every weight (the dense fall-back), with their old
+/// values in `dense`.
+#[derive(Debug, Clone, Default)]
+struct Moved {
+    sparse: [(usize, f64); 5],
+    len: usize,
+    all: bool,
+    dense: Vec<f64>,
 }
 
 impl It2Law {
@@ -400,10 +415,11 @@ impl It2Law {
             weight_limit: cfg.weight_limit,
             freeze_when_saturated: cfg.freeze_when_saturated,
             fuzzy: cfg.fuzzy(),
+            sparse: SparseRegressor::new(&cfg.fuzzy()),
             rules,
             gravity: cfg.gravity,
             weights: vec![0.0; n],
-            previous: vec![0.0; n],
+            previous: Moved::default(),
             phi: vec![0.0; n],
         })
     }
@@ -416,6 +432,50 @@ impl It2Law {
     fn backbone(&self, input: &AxisInput) -> f64 {
         -self.k * (input.de + self.lambda * input.e)
     }
+
+    /// Φ̂ᵀŴ with the weights before this period's step (eq. 19), then the step of eq. (20),
+    /// visiting only the entries of Φ̂ that can be non-zero (`active` and the gravity
+    /// weight), in index order. Bit-identical to [`It2Law::adapt_dense`]: the other products
+    /// Φ̂_k Ŵ_k are ±0 and leave the sum as it is, and with e1 finite the other weights move
+    /// by ±0.
+    fn adapt_sparse(&mut self, active: &Active, e1: f64, dt: f64) -> f64 {
+        let moved = &mut self.previous;
+        moved.all = false;
+        moved.len = 0;
+        for &k in active.indices() {
+            moved.sparse[moved.len].0 = k;
+            moved.len += 1;
+        }
+        if self.gravity.is_some() {
+            moved.sparse[moved.len].0 = self.rules;
+            moved.len += 1;
+        }
+        let entries = &mut moved.sparse[..moved.len];
+        let fuzzy = entries
+            .iter()
+            .fold(-0.0, |s, &(k, _)| s + self.phi[k] * self.weights[k]);
+        let lim = self.weight_limit;
+        for (k, old) in entries.iter_mut() {
+            let w = &mut self.weights[*k];
+            *old = *w;
+            *w = (*w - dt * self.gamma[*k] * self.phi[*k] * e1).clamp(-lim, lim);
+        }
+        fuzzy
+    }
+
+    /// [`It2Law::adapt_sparse`] over every weight (eqs 19–20 as written): when the sparse
+    /// regressor gave no active set or e1 is not finite (a weight with Φ̂_k = 0 then
+    /// becomes NaN, as the equations say).
+    fn adapt_dense(&mut self, e1: f64, dt: f64) -> f64 {
+        let fuzzy = self.phi.iter().zip(&self.weights).map(|(p, w)| p * w).sum();
+        self.previous.all = true;
+        self.previous.dense.clone_from(&self.weights);
+        let lim = self.weight_limit;
+        for ((w, g), p) in self.weights.iter_mut().zip(&self.gamma).zip(&self.phi) {
+            *w = (*w - dt * g * p * e1).clamp(-lim, lim);
+        }
+        fuzzy
+    }
 }
 
 impl AxisLaw for It2Law {
@@ -424,20 +484,21 @@ impl AxisLaw for It2Law {
             // Leave the weights untouched; the autopilot substitutes its safe output.
             return f64::NAN;
         }
-        self.fuzzy
-            .regressor(input.e, input.de, &mut self.phi[..self.rules]);
+        let active = self
+            .sparse
+            .regressor_active(input.e, input.de, &mut self.phi[..self.rules]);
+        if active.is_none() {
+            self.fuzzy
+                .regressor_dense(input.e, input.de, &mut self.phi[..self.rules]);
+        }
         if let Some(g) = self.gravity {
             self.phi[self.rules] = g.phi(input.elevation);
         }
-        // Eq. (19): the output uses the weights before this period's adaptation step.
-        let fuzzy: f64 = self.phi.iter().zip(&self.weights).map(|(p, w)| p * w).sum();
-        // Eq. (20), explicit Euler over one control period, then clipping.
         let e1 = self.eta * (self.p21 * input.e + self.p22 * input.de);
-        let lim = self.weight_limit;
-        self.previous.copy_from_slice(&self.weights);
-        for ((w, g), p) in self.weights.iter_mut().zip(&self.gamma).zip(&self.phi) {
-            *w = (*w - dt * g * p * e1).clamp(-lim, lim);
-        }
+        let fuzzy = match active {
+            Some(active) if e1.is_finite() => self.adapt_sparse(&active, e1, dt),
+            _ => self.adapt_dense(e1, dt),
+        };
         fuzzy + self.backbone(input)
     }
 
@@ -447,20 +508,32 @@ impl AxisLaw for It2Law {
         if !self.freeze_when_saturated || !limits.any() {
             return;
         }
-        let push: f64 = self
-            .phi
-            .iter()
-            .zip(self.weights.iter().zip(&self.previous))
-            .map(|(p, (w, w0))| p * (w - w0))
-            .sum();
+        let prev = &self.previous;
+        let push = if prev.all {
+            self.phi
+                .iter()
+                .zip(self.weights.iter().zip(&prev.dense))
+                .map(|(p, (w, w0))| p * (w - w0))
+                .sum()
+        } else {
+            prev.sparse[..prev.len]
+                .iter()
+                .fold(-0.0, |s, &(k, w0)| s + self.phi[k] * (self.weights[k] - w0))
+        };
         if limits.pushed_by(push) {
-            self.weights.copy_from_slice(&self.previous);
+            if prev.all {
+                self.weights.copy_from_slice(&prev.dense);
+            } else {
+                for &(k, w0) in &prev.sparse[..prev.len] {
+                    self.weights[k] = w0;
+                }
+            }
         }
     }
 
     fn reset(&mut self) {
         self.weights.iter_mut().for_each(|w| *w = 0.0);
-        self.previous.iter_mut().for_each(|w| *w = 0.0);
+        self.previous = Moved::default();
     }
 
     fn preset(&mut self, input: &AxisInput, value: f64) {
@@ -484,6 +557,83 @@ impl AxisLaw for It2Law {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// Eqs (19)–(20) and the anti-windup with loops over all weights (the law before its
+    /// loops were made sparse; the same regressor): [`It2Law`] must equal it bit for bit.
+    struct DenseLaw {
+        law: It2Law,
+        previous: Vec<f64>,
+    }
+
+    impl DenseLaw {
+        fn update(&mut self, input: &AxisInput, dt: f64) -> f64 {
+            let l = &mut self.law;
+            l.fuzzy.regressor(input.e, input.de, &mut l.phi[..l.rules]);
+            if let Some(g) = l.gravity {
+                l.phi[l.rules] = g.phi(input.elevation);
+            }
+            let fuzzy: f64 = l.phi.iter().zip(&l.weights).map(|(p, w)| p * w).sum();
+            let e1 = l.eta * (l.p21 * input.e + l.p22 * input.de);
+            let lim = l.weight_limit;
+            self.previous.copy_from_slice(&l.weights);
+            for ((w, g), p) in l.weights.iter_mut().zip(&l.gamma).zip(&l.phi) {
+                *w = (*w - dt * g * p * e1).clamp(-lim, lim);
+            }
+            fuzzy + l.backbone(input)
+        }
+
+        fn applied(&mut self, limits: Limits) {
+            let l = &mut self.law;
+            if !l.freeze_when_saturated || !limits.any() {
+                return;
+            }
+            let push: f64 = l
+                .phi
+                .iter()
+                .zip(l.weights.iter().zip(&self.previous))
+                .map(|(p, (w, w0))| p * (w - w0))
+                .sum();
+            if limits.pushed_by(push) {
+                l.weights.copy_from_slice(&self.previous);
+            }
+        }
+    }
+
+    proptest! {
+        /// The sparse adaptation (only the entries of Φ̂ that can be non-zero visited) gives
+        /// the same outputs and weights, bit for bit, as the loops over all weights, over
+        /// random error sequences with random saturation, for both rule tables, with and
+        /// without a gravity term.
+        #[test]
+        fn sparse_adaptation_equals_the_dense_loops_bit_for_bit(
+            steps in proptest::collection::vec(
+                (-0.05f64..0.05, -3.0f64..3.0, -1.0f64..1.0, 0u8..4), 1..200),
+            diagonal in any::<bool>(), gravity in any::<bool>(), fou in 0.0f64..0.9,
+            gamma_scale in 0.1f64..300.0,
+        ) {
+            let cfg = It2AxisConfig {
+                rules: if diagonal { RuleTable::Diagonal } else { RuleTable::Full },
+                gravity: gravity.then_some(GravityTerm { regressor: GravityRegressor::Cos, gamma: 3.0 }),
+                fou,
+                gamma_scale,
+                ..It2AxisConfig::elevation()
+            };
+            let mut fast = It2Law::new(&cfg).unwrap();
+            let law = It2Law::new(&cfg).unwrap();
+            let mut dense = DenseLaw { previous: law.weights.clone(), law };
+            for (e, de, elevation, sat) in steps {
+                let i = AxisInput { e, de, elevation, ..Default::default() };
+                let (a, b) = (fast.update(&i, 0.01), dense.update(&i, 0.01));
+                prop_assert_eq!(a.to_bits(), b.to_bits());
+                let limits = Limits { upper: sat & 1 != 0, lower: sat & 2 != 0 };
+                fast.applied(limits);
+                dense.applied(limits);
+                let bits = |w: &[f64]| w.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                prop_assert_eq!(bits(&fast.weights), bits(&dense.law.weights));
+            }
+        }
+    }
 
     fn input(e: f64, de: f64) -> AxisInput {
         AxisInput {
