@@ -65,6 +65,17 @@ pub struct Simulator {
     disturbances: Vec<Scheduled>,
     nonfinite_commands: u64,
     rejected_steps: u64,
+    /// The last accepted step length (its bits) and what it gave: sub-steps, their length
+    /// and the rotor-lag weights (a control loop steps by the same period every time).
+    last_period: Option<(u64, Period)>,
+}
+
+/// What a step of one length needs that depends only on that length.
+#[derive(Debug, Clone, Copy)]
+struct Period {
+    n: u64,
+    h: f64,
+    lag: Option<(f64, f64)>,
 }
 
 impl Simulator {
@@ -95,6 +106,7 @@ impl Simulator {
             disturbances: Vec::new(),
             nonfinite_commands: 0,
             rejected_steps: 0,
+            last_period: None,
         };
         sim.forces = (sim.limit(0.0), sim.limit(0.0));
         sim
@@ -146,10 +158,10 @@ impl Simulator {
     /// [`Simulator::step`], but a `dt` that is not finite and > 0, or that would need more
     /// than [`MAX_SUBSTEPS`] sub-steps, is an error.
     pub fn try_step(&mut self, front: f64, back: f64, dt: f64) -> Result<(), SimError> {
-        let n = self.substeps(dt)?;
+        let Period { n, h, lag } = self.period(dt)?;
         let command = (self.sanitise(front), self.sanitise(back));
-        let h = dt / n as f64;
-        let lag = self.lag_weights(h);
+        // The command held over the step, within the rotor limits (once, not per sub-step).
+        let target = (self.limit(command.0), self.limit(command.1));
         let t0 = self.t;
         // sin/cos of ε and θ, carried from sub-step to sub-step by the integrator (libm once
         // per step, and again only after a displacement or a stop moved an angle).
@@ -172,7 +184,7 @@ impl Simulator {
                 accel = self.disturbance_accel(tk);
                 accel_until = self.next_accel_change(tk);
             }
-            let (front, back) = self.advance_rotors(command, lag);
+            let (front, back) = self.advance_rotors(target, lag);
             let u = Inputs {
                 front,
                 back,
@@ -185,6 +197,24 @@ impl Simulator {
         }
         self.t = t0 + dt;
         Ok(())
+    }
+
+    /// The sub-steps of a step of `dt` seconds, computed again only when `dt` changes.
+    fn period(&mut self, dt: f64) -> Result<Period, SimError> {
+        if let Some((bits, p)) = self.last_period
+            && bits == dt.to_bits()
+        {
+            return Ok(p);
+        }
+        let n = self.substeps(dt)?;
+        let h = dt / n as f64;
+        let p = Period {
+            n,
+            h,
+            lag: self.lag_weights(h),
+        };
+        self.last_period = Some((dt.to_bits(), p));
+        Ok(p)
     }
 
     /// Number of RK4 sub-steps a step of `dt` seconds runs: `max(1, round(dt · rate))`.
@@ -297,14 +327,14 @@ impl Simulator {
         Some((decay, tau / h * (1.0 - decay)))
     }
 
-    /// Move the rotor forces towards the limited command over one sub-step and return their
-    /// mean over the sub-step (what the RK4 step holds constant); `lag` from `lag_weights`.
+    /// Move the rotor forces towards `target`, the command within the rotor limits, over one
+    /// sub-step and return their mean over the sub-step (what the RK4 step holds constant);
+    /// `lag` from `lag_weights`.
     ///
     /// First-order lag τ Ḟ = F_cmd − F, solved exactly for a held command:
     /// F(h) = F_cmd + (F₀ − F_cmd) e^(−h/τ); its mean over [0, h] is
     /// F_cmd + (F₀ − F_cmd) (τ/h)(1 − e^(−h/τ)), so the impulse per sub-step is exact.
-    fn advance_rotors(&mut self, command: (f64, f64), lag: Option<(f64, f64)>) -> (f64, f64) {
-        let target = (self.limit(command.0), self.limit(command.1));
+    fn advance_rotors(&mut self, target: (f64, f64), lag: Option<(f64, f64)>) -> (f64, f64) {
         let Some((decay, mean_weight)) = lag else {
             self.forces = target;
             return target;
