@@ -68,7 +68,16 @@ pub fn guarded_collective(v1: f64, v1_min: f64, sign: f64) -> f64 {
 /// Eq. (5): u1 = S · √(v1² + v2² / cos² ε), S = `sign`, for the guarded v1 of
 /// [`guarded_collective`] and cos ε ≥ `cos_min`.
 pub fn total_thrust(v1: f64, v2: f64, elevation: f64, sign: f64, cfg: &AutopilotConfig) -> f64 {
-    let c = elevation.cos().max(cfg.cos_min);
+    thrust_at(v1, v2, guarded_cos(elevation, cfg), sign, cfg)
+}
+
+/// cos ε, at least `cos_min`: what eqs (5) and (6) divide by.
+fn guarded_cos(elevation: f64, cfg: &AutopilotConfig) -> f64 {
+    elevation.cos().max(cfg.cos_min)
+}
+
+/// [`total_thrust`] given [`guarded_cos`] `c`.
+fn thrust_at(v1: f64, v2: f64, c: f64, sign: f64, cfg: &AutopilotConfig) -> f64 {
     let v1 = guarded_collective(v1, cfg.v1_min, sign);
     v1.signum() * (v1 * v1 + (v2 / c).powi(2)).sqrt()
 }
@@ -89,7 +98,11 @@ pub fn unlimited_pitch_command(
     sign: f64,
     cfg: &AutopilotConfig,
 ) -> f64 {
-    let c = elevation.cos().max(cfg.cos_min);
+    pitch_at(v1, v2, guarded_cos(elevation, cfg), sign, cfg)
+}
+
+/// [`unlimited_pitch_command`] given [`guarded_cos`] `c`.
+fn pitch_at(v1: f64, v2: f64, c: f64, sign: f64, cfg: &AutopilotConfig) -> f64 {
     (v2 / (guarded_collective(v1, cfg.v1_min, sign) * c)).atan()
 }
 
@@ -147,9 +160,21 @@ pub fn allocate(
     sign: f64,
     cfg: &AutopilotConfig,
 ) -> Allocation {
-    let theta_free = unlimited_pitch_command(v1, v2, elevation, sign, cfg);
+    let c = guarded_cos(elevation, cfg);
+    allocate_at([v1, v2, u2], c, pitch_at(v1, v2, c, sign, cfg), sign, cfg)
+}
+
+/// [`allocate`] given [`guarded_cos`] `c` and the unlimited pitch command `theta_free` of
+/// the same v1, v2, ε and sign (computed once per tick by [`Decoupled`]).
+fn allocate_at(
+    [v1, v2, u2]: [f64; 3],
+    c: f64,
+    theta_free: f64,
+    sign: f64,
+    cfg: &AutopilotConfig,
+) -> Allocation {
     let theta = theta_free.clamp(-cfg.pitch_limit, cfg.pitch_limit);
-    let u1 = total_thrust(v1, v2, elevation, sign, cfg);
+    let u1 = thrust_at(v1, v2, c, sign, cfg);
     let realised_v1 = guarded_collective(v1, cfg.v1_min, sign);
     let (f, b) = rotor_forces(u1, u2);
     let ((front, back), [collective, differential]) =
@@ -255,8 +280,11 @@ impl Controller for Decoupled {
         // Eq. (6) through the command filter, which also supplies θ̇* and θ̈*.
         self.thrust_sign = collective_sign(v1, self.cfg.v1_min, self.thrust_sign);
         let sign = self.thrust_sign;
+        // cos ε and θ* once for the tick: the pitch command here and eqs (5)–(6) below.
+        let c = guarded_cos(eps, &self.cfg);
+        let theta_free = pitch_at(v1, v2, c, sign, &self.cfg);
         self.pitch_filter
-            .set_target(pitch_command(v1, v2, eps, sign, &self.cfg));
+            .set_target(theta_free.clamp(-self.cfg.pitch_limit, self.cfg.pitch_limit));
         let pitch_ref = self.pitch_filter.step(dt);
         let in_p = axis_input(obs, PITCH, pitch_ref);
         let raw_u2 = self.pitch.update(&in_p, dt);
@@ -264,7 +292,7 @@ impl Controller for Decoupled {
 
         // Eq. (5) and the rotor limits. Anti-windup: each law is told which limits its
         // output met (signal saturation, the v1 floor, the pitch limit, the rotors).
-        let a = allocate([v1, v2, u2], eps, sign, &self.cfg);
+        let a = allocate_at([v1, v2, u2], c, theta_free, sign, &self.cfg);
         let (front, back) = (a.front, a.back);
         let limits = [
             Limits::of_saturation(raw_v1, lim).union(a.limits[ELEVATION]),
