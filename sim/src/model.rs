@@ -52,8 +52,14 @@ pub fn derivative(p: &HeliParams, x: &State, u: &Inputs) -> State {
 /// to 31 rad/s, far beyond flight; faster stages fall back to libm.
 const SMALL_ANGLE: f64 = 1.0 / 32.0;
 
+/// Below this increment, rad, the series stop at δ⁵ and δ⁴: the first dropped terms, δ⁶/6!
+/// and δ⁷/7!, are below 5·10⁻¹⁸ at 1/256 rad (a twentieth of a rounding of 1). At 1 kHz
+/// physics that covers stage rates up to 7.8 rad/s: nearly every stage of a flight.
+const TINY_ANGLE: f64 = 1.0 / 256.0;
+
 /// sin and cos of a small angle δ (|δ| ≤ [`SMALL_ANGLE`]) by their Taylor series to δ⁷ and δ⁶
-/// (Horner form, multiplications only).
+/// (Horner form, multiplications only); to δ⁵ and δ⁴ when |δ| ≤ [`TINY_ANGLE`].
+#[inline(always)]
 fn small_sin_cos(d: f64) -> (f64, f64) {
     const S3: f64 = -1.0 / 6.0;
     const S5: f64 = 1.0 / 120.0;
@@ -62,28 +68,40 @@ fn small_sin_cos(d: f64) -> (f64, f64) {
     const C4: f64 = 1.0 / 24.0;
     const C6: f64 = -1.0 / 720.0;
     let d2 = d * d;
-    let sin = d + d * d2 * (S3 + d2 * (S5 + d2 * S7));
-    let cos = 1.0 + d2 * (C2 + d2 * (C4 + d2 * C6));
-    (sin, cos)
+    if d.abs() <= TINY_ANGLE {
+        (d + d * d2 * (S3 + d2 * S5), 1.0 + d2 * (C2 + d2 * C4))
+    } else {
+        (
+            d + d * d2 * (S3 + d2 * (S5 + d2 * S7)),
+            1.0 + d2 * (C2 + d2 * (C4 + d2 * C6)),
+        )
+    }
 }
 
 /// sin and cos of a + δ, given sin a and cos a: the angle-sum formulas when |δ| ≤
-/// [`SMALL_ANGLE`] (no libm call), else `None` (the caller then uses libm).
+/// [`SMALL_ANGLE`] (no libm call), else `None` (the caller then uses libm). Also returns
+/// (sin δ, cos δ).
 #[inline(always)]
-fn small_shift((sin_a, cos_a): (f64, f64), d: f64) -> Option<(f64, f64)> {
+fn small_shift((sin_a, cos_a): (f64, f64), d: f64) -> Option<((f64, f64), (f64, f64))> {
     if d.abs() <= SMALL_ANGLE {
         let (sd, cd) = small_sin_cos(d);
-        Some((sin_a * cd + cos_a * sd, cos_a * cd - sin_a * sd))
+        Some((rotate((sin_a, cos_a), (sd, cd)), (sd, cd)))
     } else {
         None
     }
+}
+
+/// sin and cos of a + δ from those of a and of δ (the angle-sum formulas).
+#[inline(always)]
+fn rotate((sin_a, cos_a): (f64, f64), (sd, cd): (f64, f64)) -> (f64, f64) {
+    (sin_a * cd + cos_a * sd, cos_a * cd - sin_a * sd)
 }
 
 /// sin and cos of `to`, given those of a nearby angle `from`: [`small_shift`] by
 /// δ = to − from, else libm on `to`.
 #[inline(always)]
 fn moved_sin_cos(from: f64, sc: (f64, f64), to: f64) -> (f64, f64) {
-    small_shift(sc, to - from).unwrap_or_else(|| to.sin_cos())
+    small_shift(sc, to - from).map_or_else(|| to.sin_cos(), |s| s.0)
 }
 
 /// The model with its constant coefficients folded once, so the integrator's stages do no
@@ -118,7 +136,8 @@ impl Model {
         sin_cos_theta: (f64, f64),
     ) -> State {
         let u1 = u.front + u.back;
-        let (ae, ap) = self.accelerations(u1, &u.accel_disturbance, cos_eps, sin_cos_theta);
+        let thrust = (self.elevation * u1, self.travel * u1);
+        let (ae, ap) = self.accelerations(thrust, &u.accel_disturbance, cos_eps, sin_cos_theta);
         [
             x[3],
             x[4],
@@ -129,43 +148,40 @@ impl Model {
         ]
     }
 
-    /// ε̈ and ψ̈ (eqs 1a, 1b) for total thrust `u1`, given the trigonometry of ε and θ.
+    /// ε̈ and ψ̈ (eqs 1a, 1b) given the trigonometry of ε and θ and the step's thrust terms
+    /// (a_ε u1, a_ψ u1).
     #[inline(always)]
     fn accelerations(
         &self,
-        u1: f64,
+        (lift, drive): (f64, f64),
         d: &[f64; 3],
         cos_eps: f64,
         (sin_theta, cos_theta): (f64, f64),
     ) -> (f64, f64) {
         (
-            self.gravity * cos_eps + self.elevation * cos_theta * u1 + d[ELEVATION],
-            self.travel * cos_eps * sin_theta * u1 + d[TRAVEL],
+            self.gravity * cos_eps + lift * cos_theta + d[ELEVATION],
+            drive * cos_eps * sin_theta + d[TRAVEL],
         )
     }
 
-    /// The RK4 stage at x + s·k of the previous stage k (rates `r_prev`, accelerations
-    /// `ae_prev`, `ap_prev`): its rates x' + s·a_prev and accelerations at angles x + s·r_prev.
+    /// The RK4 stage at x + s·k of the previous stage k (elevation rate `r_eps`,
+    /// accelerations ε̈, ψ̈ `a_prev`) given the sine and cosine of its pitch `sct`: its rates
+    /// ε̇, ψ̇ (x' + s·a_prev) and accelerations ε̈, ψ̈ at ε + s·r_eps (θ̇ and θ̈ are the
+    /// step's own, see [`Model::rk4_step_trig`]; ψ enters no equation).
     #[inline(always)]
     fn stage(
         &self,
         x: &Start,
         d: &[f64; 3],
         s: f64,
-        r_prev: (f64, f64),
-        ae_prev: f64,
-        ap_prev: f64,
-    ) -> ((f64, f64, f64), f64, f64) {
-        let (de, dt) = (s * r_prev.0, s * r_prev.1);
-        let cos_eps = small_shift(x.se, de).map_or_else(|| (x.eps + de).cos(), |sc| sc.1);
-        let sct = small_shift(x.st, dt).unwrap_or_else(|| (x.theta + dt).sin_cos());
-        let r = (
-            x.rates.0 + s * ae_prev,
-            x.rates.1 + s * x.a_theta,
-            x.rates.2 + s * ap_prev,
-        );
-        let (ae, ap) = self.accelerations(x.u1, d, cos_eps, sct);
-        (r, ae, ap)
+        r_eps: f64,
+        (ae_prev, ap_prev): (f64, f64),
+        sct: (f64, f64),
+    ) -> ((f64, f64), (f64, f64)) {
+        let de = s * r_eps;
+        let cos_eps = small_shift(x.se, de).map_or_else(|| (x.eps + de).cos(), |sc| sc.0.1);
+        let r = (x.rates.0 + s * ae_prev, x.rates.1 + s * ap_prev);
+        (r, self.accelerations(x.thrust, d, cos_eps, sct))
     }
 
     /// One classical fourth-order Runge–Kutta step of length `h` seconds of eqs (1a)–(1c).
@@ -176,13 +192,17 @@ impl Model {
     /// [`Model::rk4_step`] given the trigonometry of `x`; also returns that of the new state,
     /// so a caller taking several steps in a row calls libm only for the first.
     ///
-    /// Written out stage by stage for speed, with the same arithmetic as the textbook step:
-    /// each stage's angles are the start's plus s·(previous stage's rates), its rates the
-    /// start's plus s·(previous stage's accelerations); θ̈ is constant over the step (u2 is
-    /// held). Each stage's and the end's sine and cosine come from the start's by the
-    /// angle-sum formulas with a Taylor series for the small increment (`small_shift`),
-    /// accurate to rounding: no libm call at all for increments below [`SMALL_ANGLE`]. Results
-    /// differ from libm on every stage in the last bits only.
+    /// Written out stage by stage for speed, with the arithmetic of the textbook step up to
+    /// rounding: each stage's angles are the start's plus s·(previous stage's rates), its
+    /// rates the start's plus s·(previous stage's accelerations). θ̈ = a_θ is constant over
+    /// the step (u2 is held), so θ is a parabola: stages 2 and 3 have rate θ̇ + h/2 a_θ, the
+    /// stage-4 pitch is θ + 2δ₃ (δ₃ = h/2 (θ̇ + h/2 a_θ), stage 3's increment, so its sine and
+    /// cosine come from δ₃'s by the double-angle formulas), and the step ends exactly there:
+    /// θ₊ = θ + 2δ₃, θ̇₊ = θ̇ + h a_θ. Each stage's and the end's sine and cosine come from the
+    /// start's by the angle-sum formulas with a Taylor series for the small increment
+    /// (`small_shift`), accurate to rounding: no libm call at all for increments below
+    /// [`SMALL_ANGLE`]. Results differ from the textbook step with libm on every stage in the
+    /// last bits only (property-tested).
     #[inline(always)]
     pub fn rk4_step_trig(&self, x: &State, trig: &Trig, u: &Inputs, h: f64) -> (State, Trig) {
         let (eps, theta) = (x[ELEVATION], x[PITCH]);
@@ -191,33 +211,39 @@ impl Model {
         let d = &u.accel_disturbance;
         let a_theta = self.pitch * (u.front - u.back) + d[PITCH];
         let (se, st) = (trig.elevation, trig.pitch);
-        // Stage 1 at x.
-        let (ae1, ap1) = self.accelerations(u1, d, se.1, st);
         let start = Start {
             eps,
-            theta,
             se,
-            st,
-            rates: (x_de, x_dt, x_dp),
-            u1,
-            a_theta,
+            rates: (x_de, x_dp),
+            thrust: (self.elevation * u1, self.travel * u1),
         };
         let h2 = h / 2.0;
-        let (r2, ae2, ap2) = self.stage(&start, d, h2, (x_de, x_dt), ae1, ap1);
-        let (r3, ae3, ap3) = self.stage(&start, d, h2, (r2.0, r2.1), ae2, ap2);
-        let (r4, ae4, ap4) = self.stage(&start, d, h, (r3.0, r3.1), ae3, ap3);
+        // The pitch of each stage: θ + h/2 θ̇, then twice θ + δ₃ with δ₃ = h/2 (θ̇ + h/2 a_θ).
+        let theta_rate = x_dt + h2 * a_theta;
+        let shifted = |dt: f64| small_shift(st, dt);
+        let st2 = shifted(h2 * x_dt).map_or_else(|| (theta + h2 * x_dt).sin_cos(), |s| s.0);
+        let d3 = h2 * theta_rate;
+        let (st3, st4) = match shifted(d3) {
+            Some((st3, (sd, cd))) => (st3, rotate(st, (2.0 * sd * cd, 1.0 - 2.0 * sd * sd))),
+            None => ((theta + d3).sin_cos(), (theta + 2.0 * d3).sin_cos()),
+        };
+        // Stage 1 at x.
+        let a1 = self.accelerations(start.thrust, d, se.1, st);
+        let (r2, a2) = self.stage(&start, d, h2, x_de, a1, st2);
+        let (r3, a3) = self.stage(&start, d, h2, r2.0, a2, st3);
+        let (r4, a4) = self.stage(&start, d, h, r3.0, a3, st4);
         let h6 = h / 6.0;
         let next = [
             eps + h6 * (x_de + 2.0 * r2.0 + 2.0 * r3.0 + r4.0),
-            theta + h6 * (x_dt + 2.0 * r2.1 + 2.0 * r3.1 + r4.1),
-            x[TRAVEL] + h6 * (x_dp + 2.0 * r2.2 + 2.0 * r3.2 + r4.2),
-            x_de + h6 * (ae1 + 2.0 * ae2 + 2.0 * ae3 + ae4),
-            x_dt + h6 * (a_theta + 2.0 * a_theta + 2.0 * a_theta + a_theta),
-            x_dp + h6 * (ap1 + 2.0 * ap2 + 2.0 * ap3 + ap4),
+            theta + 2.0 * d3,
+            x[TRAVEL] + h6 * (x_dp + 2.0 * r2.1 + 2.0 * r3.1 + r4.1),
+            x_de + h6 * (a1.0 + 2.0 * a2.0 + 2.0 * a3.0 + a4.0),
+            x_dt + h * a_theta,
+            x_dp + h6 * (a1.1 + 2.0 * a2.1 + 2.0 * a3.1 + a4.1),
         ];
         let trig = Trig {
             elevation: moved_sin_cos(eps, se, next[ELEVATION]),
-            pitch: moved_sin_cos(theta, st, next[PITCH]),
+            pitch: st4,
         };
         (next, trig)
     }
@@ -226,12 +252,11 @@ impl Model {
 /// What every stage of one RK4 step needs of its start.
 struct Start {
     eps: f64,
-    theta: f64,
     se: (f64, f64),
-    st: (f64, f64),
-    rates: (f64, f64, f64),
-    u1: f64,
-    a_theta: f64,
+    /// ε̇, ψ̇.
+    rates: (f64, f64),
+    /// a_ε u1, a_ψ u1.
+    thrust: (f64, f64),
 }
 
 /// (sin, cos) of ε and θ of a state: what [`Model::rk4_step_trig`] starts from.
@@ -352,6 +377,37 @@ mod tests {
     }
 
     proptest! {
+        /// A control period of ten 1 ms steps, each from the previous one's carried
+        /// trigonometry (as the simulator runs them): every step's state within 10⁻¹² of
+        /// textbook RK4 with libm on every stage, chained, and the carried sine and cosine
+        /// within 10⁻¹⁴ of libm's on the state reached, over every series branch (slow and
+        /// fast rates, both sides of [`TINY_ANGLE`]).
+        #[test]
+        fn carried_period_equals_the_textbook_steps(
+            eps in -1.2f64..1.2, theta in -1.6f64..1.6,
+            rates in proptest::array::uniform3(-40.0f64..40.0),
+            scale in prop_oneof![Just(1e-3), Just(0.1), Just(1.0)],
+            front in -5.0f64..20.0, back in -5.0f64..20.0, dist in proptest::array::uniform3(-2.0f64..2.0),
+        ) {
+            let p = HeliParams::default();
+            let m = Model::new(&p);
+            let u = Inputs { front, back, accel_disturbance: dist };
+            let x0 = [eps, theta, 0.5, rates[0] * scale, rates[1] * scale, rates[2] * scale];
+            let (mut a, mut b) = (x0, x0);
+            let mut trig = Trig::of(&a);
+            for _ in 0..10 {
+                (a, trig) = m.rk4_step_trig(&a, &trig, &u, 1e-3);
+                b = reference_rk4(&p, &b, &u, 1e-3);
+                for i in 0..6 {
+                    prop_assert!((a[i] - b[i]).abs() <= 1e-12 * (1.0 + b[i].abs()), "{}: {} vs {}", i, a[i], b[i]);
+                }
+                let exact = Trig::of(&a);
+                for (got, want) in [(trig.elevation, exact.elevation), (trig.pitch, exact.pitch)] {
+                    prop_assert!((got.0 - want.0).abs() < 1e-14 && (got.1 - want.1).abs() < 1e-14);
+                }
+            }
+        }
+
         /// The fast step (folded coefficients, angle-sum trigonometry, libm fall-back for
         /// fast stages) equals textbook RK4 on eqs (1a)–(1c) to rounding, slow or fast.
         #[test]
