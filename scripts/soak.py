@@ -49,8 +49,9 @@ mav = sm.mav
 TARGETS = [(20.0, 60.0), (5.0, -30.0), (15.0, 120.0), (10.0, 0.0)]
 NAV_ATTITUDE_TIME = 42703
 ID = dict(HEARTBEAT=0, SYS_STATUS=1, ATTITUDE=30, MISSION_CURRENT=42, PARAM_VALUE=22,
-          STATUSTEXT=253, NAMED_VALUE_FLOAT=251, COMMAND_ACK=77)
-A_INTERVALS = {30: -1, 83: -1, 375: -1, 350: -1, 251: 500_000}  # msg id: µs (−1 off)
+          STATUSTEXT=253, NAMED_VALUE_FLOAT=251, COMMAND_ACK=77, DEBUG_FLOAT_ARRAY=350)
+# msg id: µs of vehicle time (−1 off); the adapted weights (DEBUG_FLOAT_ARRAY) every 5 s.
+A_INTERVALS = {30: -1, 83: -1, 375: -1, 350: 5_000_000, 251: 500_000}
 PARAMS = ["LQR_ILIM", "SR_ATTITUDE", "FS_GCS_TIMEOUT", "ENV_ELEV_MAX", "SR_DEBUG"]
 
 
@@ -122,6 +123,8 @@ class Flyer:
         self.behind_texts = 0
         self.texts = collections.Counter()
         self.acks = []
+        self.chunks = {}  # array_id: (time_usec, floats) of the WEIGHTS messages
+        self.weights = []  # (t, the complete weight vector) as they are seen
 
     def on_msg(self, m):
         typ = m.get_type()
@@ -162,6 +165,31 @@ class Flyer:
                 self.texts[text.split(":")[0][:40]] += 1
             elif typ == "COMMAND_ACK":
                 self.acks.append((m.command, m.result))
+            elif typ == "DEBUG_FLOAT_ARRAY" and m.name == "WEIGHTS" and 1 <= m.array_id <= 16:
+                self.chunks[m.array_id] = (m.time_usec, list(m.data))
+                stamps = {ts for ts, _ in self.chunks.values()}
+                # Complete when every chunk id 1..k carries the same stamp (k = chunks seen).
+                ids = sorted(self.chunks)
+                if len(stamps) == 1 and ids == list(range(1, len(ids) + 1)) and len(ids) >= 1:
+                    w = [x for i in ids for x in self.chunks[i][1]]
+                    if not self.weights or self.weights[-1][0] != m.time_usec / 1e6:
+                        self.weights.append((m.time_usec / 1e6, w))
+                    del self.weights[:-4000]
+
+
+def weight_figures(weights, end, before):
+    """The adapted weights last seen before the loop's `end`: their norm, and how far they
+    moved since the previous loop's (`before`): the norm of the change and its largest entry."""
+    full = max((len(w) for _, w in weights), default=0)
+    seen = [w for t, w in weights if t <= end and len(w) == full]
+    if not seen:
+        return dict(weights=None, w_norm=None, dw_norm=None, dw_max=None)
+    w = seen[-1]
+    out = dict(weights=w, w_norm=math.sqrt(sum(x * x for x in w)), dw_norm=None, dw_max=None)
+    if before is not None and len(before) == len(w):
+        d = [a - b for a, b in zip(w, before)]
+        out.update(dw_norm=math.sqrt(sum(x * x for x in d)), dw_max=max(abs(x) for x in d))
+    return out
 
 
 def upload(c, items, timeout=20.0):
@@ -206,12 +234,19 @@ def main():
     ap.add_argument("--port", type=int, default=14795)
     ap.add_argument("--speed", default="max")
     ap.add_argument("--hold", type=float, default=30.0, help="simulated s each item is held")
+    ap.add_argument("--final-hold", type=float, default=0.0,
+                    help="after the run, let the last loop finish and hold its end for this many"
+                         " simulated s, reporting the travel/elevation error decay over the hold")
+    ap.add_argument("--params", default=None, help="the vehicle's --params file (e.g. to"
+                    " scale the adaptation gains, IT2_*_GSCALE)")
     ap.add_argument("--json", action="store_true", help="also print the figures as JSON")
     args = ap.parse_args()
     exe = os.environ.get("HELI_VEHICLE_BIN", str(sm.ROOT / "target/release/heli-vehicle"))
     errlog = tempfile.TemporaryFile()
     proc = subprocess.Popen([exe, "run", "--link", f"udpin:127.0.0.1:{args.port}", "--speed",
-                             args.speed, "--log-level", "warn"], stdout=subprocess.DEVNULL,
+                             args.speed, "--log-level", "warn"]
+                            + (["--params", args.params] if args.params else []),
+                            stdout=subprocess.DEVNULL,
                             stderr=errlog)
     stop = threading.Event()
     gcs = []
@@ -288,6 +323,7 @@ def main():
                 next_rss += args.rss_every
             with flyer.lock:
                 t, errs = flyer.t, list(flyer.err)
+                weights = list(flyer.weights)
                 n = next((i for i, x in enumerate(flyer.transitions) if x[1] is None),
                          len(flyer.transitions))
                 transitions, flyer.transitions = flyer.transitions[:n], flyer.transitions[n:]
@@ -299,8 +335,11 @@ def main():
                 elif st == mav.MISSION_STATE_COMPLETE and running is not None:
                     running.setdefault("end", tt)
                     running.setdefault("z1", z)
-            if mission_t0 is not None and t - mission_t0 >= args.sim_seconds and (
-                    running is None or "end" not in running):
+            over = mission_t0 is not None and t - mission_t0 >= args.sim_seconds
+            if over and args.final_hold > 0:
+                if loops and loops[-1].get("final") and t >= loops[-1]["end"] + args.final_hold:
+                    break
+            elif over and (running is None or "end" not in running):
                 break
             if running is not None and "end" in running:
                 after = [e for e in errs if e[0] > running["end"]]
@@ -317,16 +356,32 @@ def main():
                         settled_t=max(abs(e[2]) for e in after),
                         samples_during=len(during),
                         max_e=max((abs(e[1]) for e in during), default=float("nan")),
-                        max_t=max((abs(e[2]) for e in during), default=float("nan"))))
+                        max_t=max((abs(e[2]) for e in during), default=float("nan")),
+                        **weight_figures(weights, running["end"],
+                                         loops[-1]["weights"] if loops else None)))
                     running = None
+                    if over and args.final_hold > 0:
+                        loops[-1]["final"] = True  # not restarted: the hold follows
+                        continue
                     start_mission()
                     last_start_sent = now
-            elif running is None and now - last_start_sent > 1.0:
+            elif running is None and now - last_start_sent > 1.0 and not (
+                    loops and loops[-1].get("final")):
                 # MISSION_START lost (UDP, a flooded socket): ask again.
                 start_mission()
                 last_start_sent = now
             time.sleep(0.01)
         w_end = time.monotonic()
+        decay = []
+        if loops and loops[-1].get("final"):
+            # |error| at these simulated seconds after the last loop ended (nearest sample).
+            with flyer.lock:
+                errs = list(flyer.err)
+            end = loops[-1]["end"]
+            for dt in (0.5, 1, 2, 5, 10, 20, 30, 60, 120, 300, 600):
+                if dt <= args.final_hold:
+                    e = min(errs, key=lambda e: abs(e[0] - end - dt))
+                    decay.append(dict(after=dt, t=e[0] - end, e_elev=abs(e[1]), e_trav=abs(e[2])))
         rss.append((w_end - w_start, flyer.t, rss_kb(proc.pid)))
         stop.set()
         for g in gcs:
@@ -345,7 +400,7 @@ def main():
             wall_seconds=w_end - w_start, speed=sim_t / (w_end - w_start),
             rss_kb=dict(start=kb[0], end=kb[-1], max=max(kb), samples=len(kb)),
             rss_series=rss,
-            loops=len(loops), loop_figures=loops,
+            loops=len(loops), loop_figures=loops, final_hold_decay=decay,
             sys_status=dict(zip(["errors_comm", "drop_rate_comm", "signing_refusals",
                                  "loop_overruns", "plant_refusals", "send_failures"],
                                 sys_status or [])),
@@ -370,7 +425,13 @@ def main():
             print(f"  loop {i + 1}: t {lp['start']:.1f}-{lp['end']:.1f} s"
                   f"{'' if lp['exact'] else ' (window inexact)'}, dZETA_E {lp['dzeta_e']:.4g},"
                   f" settled {deg(lp['settled_e']):.2g}/{deg(lp['settled_t']):.2g} deg,"
-                  f" max {deg(lp['max_e']):.3g}/{deg(lp['max_t']):.3g} deg")
+                  f" max {deg(lp['max_e']):.3g}/{deg(lp['max_t']):.3g} deg"
+                  + (f", |w| {lp['w_norm']:.6g}" if lp["w_norm"] is not None else "")
+                  + (f", |dw| {lp['dw_norm']:.3g} (max {lp['dw_max']:.3g})"
+                     if lp["dw_norm"] is not None else ""))
+        for d in decay:
+            print(f"  {d['t']:.1f} s after the last loop: |e_elev| {deg(d['e_elev']):.3g} deg"
+                  f" |e_trav| {deg(d['e_trav']):.3g} deg")
         print(f"vehicle: {stopped[-1] if stopped else 'no stop line'}")
         print(f"SYS_STATUS: {out['sys_status']}; 'fell behind' texts: {behind}")
         print(f"GCS datagrams read: {out['read']}; PARAM_VALUE answers to C: {out['params_answered']}"
