@@ -16,7 +16,9 @@ import re
 import sys
 import tomllib
 
-CONTROLLERS = ["it2", "t1", "pid", "adaptive", "asmc", "lqr"]
+from heli_controllers import controllers
+
+CONTROLLERS = controllers()
 RECORD = "# tune: "
 
 

@@ -20,8 +20,9 @@ import subprocess
 import sys
 from collections import defaultdict
 
-BIN = "target/release/heli-vehicle"
-CONTROLLERS = ["it2", "t1", "pid", "adaptive", "asmc", "lqr"]
+from heli_controllers import BIN, controllers
+
+CONTROLLERS = controllers()
 
 
 def run(args):

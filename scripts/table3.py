@@ -8,8 +8,6 @@ Usage: target/release/heli-vehicle evaluate --json | scripts/table3.py
 import json
 import sys
 
-CONTROLLERS = ["it2", "t1", "pid", "adaptive", "asmc", "lqr"]
-
 
 def g(x):
     return "–" if x is None else f"{x:.3g}"
@@ -23,6 +21,8 @@ def outcome(r):
 
 def main():
     rows = json.load(sys.stdin)["rows"]
+    # the binary's order (ControllerKind::ALL), as the rows list them
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
     keys = []
     by = {}
     for r in rows:
@@ -33,11 +33,11 @@ def main():
         by[k][r["controller"]] = r
     for metric, ratio, title in [("zeta_e", "zeta_e_vs_pid", "ζ_e, rad²·s"), ("zeta_c", "zeta_c_vs_pid", "ζ_c, N²·s")]:
         print(f"\n{title} (in brackets: ÷ pid in the same run)\n")
-        print("| scenario · profile | " + " | ".join(CONTROLLERS) + " |")
-        print("|---" * (len(CONTROLLERS) + 1) + "|")
+        print("| scenario · profile | " + " | ".join(controllers) + " |")
+        print("|---" * (len(controllers) + 1) + "|")
         for k in keys:
             cells = []
-            for c in CONTROLLERS:
+            for c in controllers:
                 r = by[k].get(c)
                 if r is None:
                     cells.append("")

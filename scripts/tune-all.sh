@@ -14,7 +14,7 @@
 #   PER_GAIN  evaluations per free gain (effort rule)            [15]
 #   SEEDS     tuning seeds                                       [1 2 3 4 5]
 #   PROFILES  profiles                                           [paper rig]
-#   CONTROLLERS controllers, in tuning order                     [it2 t1 pid adaptive asmc lqr]
+#   CONTROLLERS controllers, in tuning order           [all: `heli-vehicle controllers`]
 #   TUNE=0    skip the tuning, only pick the median seeds from the existing seed files
 #   RESUME=1  start each seed from its existing seed file (to tune CONTROLLERS into it; the
 #             same result as one chained run, since a search only changes its own gains)
@@ -26,7 +26,6 @@ cd "$(dirname "$0")/.."
 PER_GAIN=${PER_GAIN:-15}
 SEEDS=${SEEDS:-1 2 3 4 5}
 PROFILES=${PROFILES:-paper rig}
-CONTROLLERS=${CONTROLLERS:-it2 t1 pid adaptive asmc lqr}
 TUNE=${TUNE:-1}
 RESUME=${RESUME:-0}
 dir=vehicle/gains/seeds
@@ -35,6 +34,7 @@ if [ "$TUNE" != 0 ]; then
   cargo build --release --bin heli-vehicle
 fi
 bin=target/release/heli-vehicle
+CONTROLLERS=${CONTROLLERS:-$("$bin" controllers)}
 for profile in $PROFILES; do
   start=$dir/$profile-start.toml
   [ -f "$start" ] || cp "vehicle/gains/$profile.toml" "$start"

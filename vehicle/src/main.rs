@@ -28,6 +28,8 @@ enum Command {
     Run(heli_vehicle::run::Args),
     /// List the vehicle parameters (`--markdown`: docs/parameters.md)
     Params(heli_vehicle::params::doc::Args),
+    /// List the controllers, one name a line (`--json`: with index and free gains)
+    Controllers(cli::controllers::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         Command::Montecarlo(args) => cli::montecarlo::run(args),
         Command::Run(args) => heli_vehicle::run::run(args),
         Command::Params(args) => heli_vehicle::params::doc::print(&args),
+        Command::Controllers(args) => cli::controllers::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -344,3 +344,29 @@ fn tune_writes_a_gains_file_with_a_reproducible_header() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("--budget 0"));
 }
+
+#[test]
+fn controllers_lists_every_kind_in_ctrl_type_order_with_its_free_gains() {
+    let o = heli(&["controllers"], None);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let names: Vec<String> = stdout(&o).lines().map(str::to_string).collect();
+    let kinds = heli_vehicle::control::registry::ControllerKind::ALL.map(|k| k.name().to_string());
+    assert_eq!(names, kinds);
+    let o = heli(&["controllers", "--json", "--profile", "rig"], None);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let list = doc["controllers"].as_array().unwrap();
+    assert_eq!(list.len(), kinds.len());
+    for (i, (c, name)) in list.iter().zip(&kinds).enumerate() {
+        assert_eq!(
+            (c["index"].as_u64(), c["name"].as_str()),
+            (Some(i as u64), Some(name.as_str()))
+        );
+        let free = c["free_gains"].as_array().unwrap();
+        assert!(!free.is_empty(), "{name}");
+        for g in free {
+            let (v, lo, hi) = (g["value"].as_f64(), g["min"].as_f64(), g["max"].as_f64());
+            assert!(lo <= hi && v.is_some(), "{name}: {g}");
+        }
+    }
+}

@@ -1,8 +1,9 @@
-//! The measuring subcommands of `heli-vehicle` (`evaluate`, `tune`, `montecarlo`): thin
-//! drivers that parse arguments, call `heli_vehicle::eval` and print. Human output goes to
-//! stdout, except with `--json`, where stdout carries exactly one JSON document; progress
-//! bars go to stderr and only when it is a terminal.
+//! The measuring subcommands of `heli-vehicle` (`evaluate`, `tune`, `montecarlo`) and the
+//! `controllers` list: thin drivers that parse arguments, call `heli_vehicle::eval` and
+//! print. Human output goes to stdout, except with `--json`, where stdout carries exactly one
+//! JSON document; progress bars go to stderr and only when it is a terminal.
 
+pub mod controllers;
 pub mod evaluate;
 pub mod montecarlo;
 pub mod tune;
