@@ -10,7 +10,10 @@
 //! parameters: Ŵ(0) = 0 by default.
 
 use super::autopilot::{AutopilotConfig, Decoupled};
-use super::{AxisInput, AxisLaw, Controller, FreeGain, Limits, Tunable};
+use super::kind::ControllerKind;
+use super::spec::{self, E, GainSpec, P, Spec, T};
+use super::{AxisInput, AxisLaw, Controller, Limits};
+use crate::{axes, backbone_k, backbone_lambda, gain};
 use serde::{Deserialize, Serialize};
 
 /// The elevation law, with its two weights Ŵ_ε = [Ŵ_J, Ŵ_G] ≈ [J_ε/L_a, G/L_a].
@@ -114,50 +117,83 @@ impl Default for AdaptiveConfig {
     }
 }
 
-fn check_positive(named: &[(&str, f64)]) -> Result<(), String> {
-    for (name, v) in named {
-        if !(v.is_finite() && *v > 0.0) {
-            return Err(format!("adaptive.{name} must be finite and > 0, got {v}"));
-        }
-    }
-    Ok(())
-}
-
+/// The initial weight `w0` inside the box `b` = [min, max], with min <= max.
 fn check_box(name: &str, b: [f64; 2], w0: f64) -> Result<(), String> {
     if !(b[0].is_finite() && b[1].is_finite() && b[0] <= b[1]) {
         return Err(format!(
-            "adaptive.{name} must be finite [min, max] with min <= max, got {b:?}"
+            "{name} must be finite [min, max] with min <= max, got {b:?}"
         ));
     }
     if !(w0.is_finite() && b[0] <= w0 && w0 <= b[1]) {
-        return Err(format!(
-            "adaptive.{name}: the initial weight {w0} must lie in {b:?}"
-        ));
+        return Err(format!("{name}: the initial weight {w0} must lie in {b:?}"));
     }
     Ok(())
 }
 
+impl AdaptiveElevationConfig {
+    /// The spec rows (control::spec): PARAM `ADP_E_<suffix>`; the tuner's K ∈ [0.1, 200] and
+    /// λ ∈ [0.1, 50] (the `it2` ranges) and each Γ over five decades around its default, all
+    /// log-scale. Γ = 0 is accepted: that weight is not adapted.
+    pub const SPEC: Spec<Self> = Spec::rows(&[
+        backbone_k!("gain K on s = de + lambda e"),
+        backbone_lambda!(),
+        gain!(
+            gamma_inertia,
+            "",
+            NonNegative,
+            "adaptation gain of the inertia weight"
+        )
+        .param("GAM_J", 0.0, 1e6)
+        .search(1e-2, 1e3),
+        gain!(
+            gamma_gravity,
+            "",
+            NonNegative,
+            "adaptation gain of the gravity weight"
+        )
+        .param("GAM_G", 0.0, 1e6)
+        .search(1e-1, 1e4),
+    ])
+    .checked(Self::check);
+
+    fn check(&self) -> Result<(), String> {
+        check_box("inertia_bounds", self.inertia_bounds, self.inertia0)?;
+        check_box("gravity_bounds", self.gravity_bounds, self.gravity0)
+    }
+}
+
+impl AdaptiveAxisConfig {
+    /// The pitch rows: as [`Self::TRAVEL`] with Γ searched over [10⁻⁴, 10].
+    pub const PITCH: Spec<Self> = Spec::rows(&Self::rows(1e-4)).checked(Self::check);
+    /// The travel rows (control::spec): PARAM `ADP_T_<suffix>`; the tuner's K ∈ [0.1, 200],
+    /// λ ∈ [0.1, 50] and Γ ∈ [10⁻³, 10²], all log-scale. Γ = 0: the weight is not adapted.
+    pub const TRAVEL: Spec<Self> = Spec::rows(&Self::rows(1e-3)).checked(Self::check);
+
+    /// K, λ and Γ, the latter searched over five decades from `gamma_min`.
+    const fn rows(gamma_min: f64) -> [GainSpec<Self>; 3] {
+        [
+            backbone_k!("gain K on s = de + lambda e"),
+            backbone_lambda!(),
+            gain!(
+                gamma,
+                "",
+                NonNegative,
+                "adaptation gain of the inertia weight"
+            )
+            .param("GAMMA", 0.0, 1e6)
+            .search(gamma_min, gamma_min * 1e5),
+        ]
+    }
+
+    fn check(&self) -> Result<(), String> {
+        check_box("bounds", self.bounds, self.w0)
+    }
+}
+
 impl AdaptiveConfig {
-    /// Check gains finite and positive, boxes ordered, initial weights inside their boxes.
+    /// Check every gain by its spec row, boxes ordered, initial weights inside their boxes.
     pub fn validate(&self) -> Result<(), String> {
-        let e = &self.elevation;
-        check_positive(&[
-            ("elevation.k", e.k),
-            ("elevation.lambda", e.lambda),
-            ("elevation.gamma_inertia", e.gamma_inertia),
-            ("elevation.gamma_gravity", e.gamma_gravity),
-        ])?;
-        check_box("elevation.inertia_bounds", e.inertia_bounds, e.inertia0)?;
-        check_box("elevation.gravity_bounds", e.gravity_bounds, e.gravity0)?;
-        for (axis, a) in [("pitch", &self.pitch), ("travel", &self.travel)] {
-            check_positive(&[
-                (&format!("{axis}.k"), a.k),
-                (&format!("{axis}.lambda"), a.lambda),
-                (&format!("{axis}.gamma"), a.gamma),
-            ])?;
-            check_box(&format!("{axis}.bounds"), a.bounds, a.w0)?;
-        }
-        Ok(())
+        spec::validate(self)
     }
 
     /// The elevation law.
@@ -198,7 +234,7 @@ impl AdaptiveConfig {
     /// The `adaptive` controller behind the decoupling autopilot.
     pub fn build(&self, autopilot: AutopilotConfig) -> Box<dyn Controller> {
         Box::new(Decoupled::new(
-            "adaptive",
+            ControllerKind::Adaptive,
             autopilot,
             Box::new(self.elevation_law()),
             Box::new(self.axis_law(&self.pitch)),
@@ -207,49 +243,11 @@ impl AdaptiveConfig {
     }
 }
 
-fn log_gain(name: &str, value: f64, min: f64, max: f64) -> FreeGain {
-    FreeGain {
-        name: name.to_string(),
-        value,
-        min,
-        max,
-        log: true,
-    }
-}
-
-impl Tunable for AdaptiveConfig {
-    /// Per axis K ∈ [0.1, 200], λ ∈ [0.1, 50] (the `it2` ranges) and each Γ over five decades
-    /// around its default, all log-scale: ε (K, λ, Γ_J, Γ_G), θ (K, λ, Γ), ψ (K, λ, Γ).
-    fn free_gains(&self) -> Vec<FreeGain> {
-        let e = &self.elevation;
-        let mut g = vec![
-            log_gain("elevation.k", e.k, 0.1, 200.0),
-            log_gain("elevation.lambda", e.lambda, 0.1, 50.0),
-            log_gain("elevation.gamma_inertia", e.gamma_inertia, 1e-2, 1e3),
-            log_gain("elevation.gamma_gravity", e.gamma_gravity, 1e-1, 1e4),
-        ];
-        for (axis, a, gmin) in [("pitch", &self.pitch, 1e-4), ("travel", &self.travel, 1e-3)] {
-            g.push(log_gain(&format!("{axis}.k"), a.k, 0.1, 200.0));
-            g.push(log_gain(&format!("{axis}.lambda"), a.lambda, 0.1, 50.0));
-            g.push(log_gain(
-                &format!("{axis}.gamma"),
-                a.gamma,
-                gmin,
-                gmin * 1e5,
-            ));
-        }
-        g
-    }
-
-    fn set_free_gains(&mut self, values: &[f64]) {
-        if let [ek, el, egj, egg, pk, pl, pg, tk, tl, tg] = *values {
-            let e = &mut self.elevation;
-            (e.k, e.lambda, e.gamma_inertia, e.gamma_gravity) = (ek, el, egj, egg);
-            (self.pitch.k, self.pitch.lambda, self.pitch.gamma) = (pk, pl, pg);
-            (self.travel.k, self.travel.lambda, self.travel.gamma) = (tk, tl, tg);
-        }
-    }
-}
+axes!(tunable AdaptiveConfig {
+    elevation: E => AdaptiveElevationConfig::SPEC,
+    pitch: P => AdaptiveAxisConfig::PITCH,
+    travel: T => AdaptiveAxisConfig::TRAVEL,
+});
 
 /// What the last `update` did, for the saturation freeze in `applied`.
 #[derive(Debug, Clone, Copy, Default)]
@@ -453,23 +451,6 @@ mod tests {
         cfg.travel.w0 = 0.0;
         cfg.elevation.gravity_bounds = [1.0, -1.0];
         assert!(cfg.validate().is_err());
-    }
-
-    #[test]
-    fn free_gains_round_trip() {
-        let mut cfg = AdaptiveConfig::default();
-        let g = cfg.free_gains();
-        assert_eq!(g.len(), 10);
-        assert!(
-            g.iter().all(|g| g.min <= g.value && g.value <= g.max),
-            "{g:?}"
-        );
-        let values: Vec<f64> = (1..=10).map(f64::from).collect();
-        cfg.set_free_gains(&values);
-        assert_eq!(
-            cfg.free_gains().iter().map(|g| g.value).collect::<Vec<_>>(),
-            values
-        );
     }
 
     fn any_f64() -> impl Strategy<Value = f64> {

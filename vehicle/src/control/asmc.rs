@@ -12,7 +12,10 @@
 //! s = 4.41 N / (K + k̂/φ): the paper's "convergence to zero is not guaranteed".
 
 use super::autopilot::{AutopilotConfig, Decoupled};
-use super::{AxisInput, AxisLaw, Controller, FreeGain, Limits, Tunable};
+use super::kind::ControllerKind;
+use super::spec::{self, E, P, Spec, T};
+use super::{AxisInput, AxisLaw, Controller, Limits};
+use crate::{axes, backbone_k, backbone_lambda, gain};
 use serde::{Deserialize, Serialize};
 
 /// Settings of one ASMC axis law.
@@ -41,61 +44,65 @@ pub struct AsmcAxisConfig {
 }
 
 impl AsmcAxisConfig {
-    fn check(&self, axis: &str) -> Result<(), String> {
-        let positive = [
-            ("k", self.k),
-            ("lambda", self.lambda),
-            ("k_bar", self.k_bar),
-        ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!(
-                    "asmc.{axis}.{name} must be finite and > 0, got {v}"
-                ));
-            }
-        }
-        let non_negative = [
-            ("dead_zone", self.dead_zone),
-            ("k_min", self.k_min),
-            ("boundary_layer", self.boundary_layer),
-        ];
-        for (name, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!(
-                    "asmc.{axis}.{name} must be finite and >= 0, got {v}"
-                ));
-            }
-        }
-        if !(self.k_max.is_finite() && self.k_max >= self.k_min) {
+    /// The spec rows (control::spec): PARAM `ASMC_<axis>_<suffix>`; the tuner's K ∈ [0.1, 200]
+    /// and λ ∈ [0.1, 50] (the `it2` ranges), k̄ ∈ [10⁻², 10³] N/rad, k_max ∈ [10⁻², 50] N,
+    /// φ ∈ [10⁻³, 2] rad/s, all log-scale (it cannot reach the pure-sign φ = 0; that variant is
+    /// selected by configuration). k̄ = 0 is accepted: a fixed switching gain k̂ = k̂(0).
+    pub const SPEC: Spec<Self> = Spec::rows(&[
+        backbone_k!("PD backbone gain K"),
+        backbone_lambda!(),
+        gain!(
+            k_bar,
+            "N/rad",
+            NonNegative,
+            "adaptation rate of the switching gain"
+        )
+        .param("KBAR", 0.0, 1e5)
+        .search(1e-2, 1e3),
+        gain!(
+            dead_zone,
+            "rad/s",
+            NonNegative,
+            "dead zone on |s| of the gain adaptation"
+        )
+        .param("DZ", 0.0, 100.0),
+        gain!(k_min, "N", NonNegative, "smallest switching gain"),
+        gain!(k_max, "N", NonNegative, "largest switching gain")
+            .param("KMAX", 0.0, 1000.0)
+            .search(1e-2, 50.0),
+        gain!(
+            boundary_layer,
+            "rad/s",
+            NonNegative,
+            "boundary-layer width (0 = pure sgn)"
+        )
+        .param("BL", 0.0, 100.0)
+        .search(1e-3, 2.0),
+    ])
+    .checked(Self::check)
+    .after_search(Self::keep_k0_in_bounds);
+
+    /// The gain bounds ordered and k̂(0) inside them.
+    fn check(&self) -> Result<(), String> {
+        if self.k_max < self.k_min {
             return Err(format!(
-                "asmc.{axis}.k_max must be finite and >= k_min = {}, got {}",
+                "k_max must be >= k_min = {}, got {}",
                 self.k_min, self.k_max
             ));
         }
         if !(self.k0 >= self.k_min && self.k0 <= self.k_max) {
             return Err(format!(
-                "asmc.{axis}.k0 must lie in [k_min, k_max] = [{}, {}], got {}",
+                "k0 must lie in [k_min, k_max] = [{}, {}], got {}",
                 self.k_min, self.k_max, self.k0
             ));
         }
         Ok(())
     }
 
-    fn gains(&self, axis: &str) -> Vec<FreeGain> {
-        let gain = |name: &str, value: f64, min: f64, max: f64| FreeGain {
-            name: format!("{axis}.{name}"),
-            value,
-            min,
-            max,
-            log: true,
-        };
-        vec![
-            gain("k", self.k, 0.1, 200.0),
-            gain("lambda", self.lambda, 0.1, 50.0),
-            gain("k_bar", self.k_bar, 1e-2, 1e3),
-            gain("k_max", self.k_max, 1e-2, 50.0),
-            gain("boundary_layer", self.boundary_layer, 1e-3, 2.0),
-        ]
+    /// After the tuner moved k_max: k_min and k̂(0) follow into [k_min, k_max].
+    fn keep_k0_in_bounds(&mut self) {
+        self.k_min = self.k_min.min(self.k_max);
+        self.k0 = self.k0.clamp(self.k_min, self.k_max);
     }
 }
 
@@ -165,17 +172,15 @@ impl Default for AsmcConfig {
 }
 
 impl AsmcConfig {
-    /// Check gains finite and positive, the gain bounds ordered and k̂(0) inside them.
+    /// Check every gain by its spec row, the gain bounds ordered and k̂(0) inside them.
     pub fn validate(&self) -> Result<(), String> {
-        self.elevation.check("elevation")?;
-        self.pitch.check("pitch")?;
-        self.travel.check("travel")
+        spec::validate(self)
     }
 
     /// The `asmc` controller behind the decoupling autopilot.
     pub fn build(&self, autopilot: AutopilotConfig) -> Box<dyn Controller> {
         Box::new(Decoupled::new(
-            "asmc",
+            ControllerKind::Asmc,
             autopilot,
             Box::new(AsmcLaw::new(self.elevation.clone()).freezing(self.freeze_when_saturated)),
             Box::new(AsmcLaw::new(self.pitch.clone()).freezing(self.freeze_when_saturated)),
@@ -184,31 +189,11 @@ impl AsmcConfig {
     }
 }
 
-impl Tunable for AsmcConfig {
-    /// Per axis (ε, θ, ψ), all log-scale: K ∈ [0.1, 200] and λ ∈ [0.1, 50] (the `it2`
-    /// ranges), k̄ ∈ [10⁻², 10³] N/rad, k_max ∈ [10⁻², 50] N, φ ∈ [10⁻³, 2] rad/s (the
-    /// tuner cannot reach the pure-sign φ = 0; that variant is selected by configuration).
-    fn free_gains(&self) -> Vec<FreeGain> {
-        let mut g = self.elevation.gains("elevation");
-        g.extend(self.pitch.gains("pitch"));
-        g.extend(self.travel.gains("travel"));
-        g
-    }
-
-    fn set_free_gains(&mut self, values: &[f64]) {
-        for (a, v) in [&mut self.elevation, &mut self.pitch, &mut self.travel]
-            .into_iter()
-            .zip(values.chunks(5))
-        {
-            if let [k, lambda, k_bar, k_max, phi] = *v {
-                (a.k, a.lambda, a.k_bar, a.k_max, a.boundary_layer) =
-                    (k, lambda, k_bar, k_max, phi);
-                a.k_min = a.k_min.min(k_max);
-                a.k0 = a.k0.clamp(a.k_min, k_max);
-            }
-        }
-    }
-}
+axes!(tunable AsmcConfig {
+    elevation: E => AsmcAxisConfig::SPEC,
+    pitch: P => AsmcAxisConfig::SPEC,
+    travel: T => AsmcAxisConfig::SPEC,
+});
 
 /// One axis of the adaptive sliding-mode law.
 #[derive(Debug, Clone)]
@@ -311,6 +296,7 @@ impl AxisLaw for AsmcLaw {
 mod tests {
     use super::*;
     use crate::control::RefPoint;
+    use crate::control::Tunable;
     use crate::control::pid::test_loop;
     use proptest::prelude::*;
 
@@ -398,24 +384,28 @@ mod tests {
     }
 
     #[test]
-    fn validate_and_free_gains() {
+    fn validate_checks_the_gain_bounds_and_the_initial_gain() {
         let mut cfg = AsmcConfig::default();
         assert!(cfg.validate().is_ok());
-        let g = cfg.free_gains();
-        assert_eq!(g.len(), 15);
+        cfg.pitch.k_min = 3.0;
         assert!(
-            g.iter().all(|g| g.min <= g.value && g.value <= g.max),
-            "{g:?}"
+            cfg.validate()
+                .unwrap_err()
+                .starts_with("pitch.k_max must be >= k_min")
         );
-        let values: Vec<f64> = (1..=15).map(f64::from).collect();
+        cfg.pitch.k_min = 0.0;
+        cfg.travel.k0 = 1.0;
+        assert!(
+            cfg.validate()
+                .unwrap_err()
+                .starts_with("travel.k0 must lie in")
+        );
+        // The tuner's k_max pulls k_min and k̂(0) along.
+        let mut values: Vec<f64> = cfg.free_gains().iter().map(|g| g.value).collect();
+        values[13] = 0.25;
         cfg.set_free_gains(&values);
-        assert_eq!(
-            cfg.free_gains().iter().map(|g| g.value).collect::<Vec<_>>(),
-            values
-        );
+        assert_eq!((cfg.travel.k_max, cfg.travel.k0), (0.25, 0.25));
         assert!(cfg.validate().is_ok());
-        cfg.pitch.k_max = -1.0;
-        assert!(cfg.validate().unwrap_err().contains("pitch.k_max"));
     }
 
     #[test]

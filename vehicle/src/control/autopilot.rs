@@ -2,6 +2,7 @@
 //! produce the virtual inputs v1 (elevation), v2 (travel) and u2 (pitch); the autopilot
 //! turns them into the pitch command θ* and the rotor forces F_f, F_b.
 
+use super::kind::ControllerKind;
 use super::reference::SecondOrderFilter;
 use super::{AxisInput, AxisLaw, Controller, ELEVATION, Fault, Limits, Observation, Output, PITCH};
 use super::{RefPoint, Reference, TRAVEL};
@@ -201,7 +202,7 @@ fn allocate_at(
 
 /// A [`Controller`] made of three [`AxisLaw`]s behind the decoupling autopilot.
 pub struct Decoupled {
-    name: &'static str,
+    kind: ControllerKind,
     cfg: AutopilotConfig,
     elevation: Box<dyn AxisLaw>,
     pitch: Box<dyn AxisLaw>,
@@ -215,7 +216,7 @@ pub struct Decoupled {
 impl std::fmt::Debug for Decoupled {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Decoupled")
-            .field("name", &self.name)
+            .field("kind", &self.kind)
             .field("cfg", &self.cfg)
             .finish()
     }
@@ -224,14 +225,14 @@ impl std::fmt::Debug for Decoupled {
 impl Decoupled {
     /// Assemble a controller from its elevation, pitch and travel laws.
     pub fn new(
-        name: &'static str,
+        kind: ControllerKind,
         cfg: AutopilotConfig,
         elevation: Box<dyn AxisLaw>,
         pitch: Box<dyn AxisLaw>,
         travel: Box<dyn AxisLaw>,
     ) -> Self {
         Self {
-            name,
+            kind,
             cfg,
             elevation,
             pitch,
@@ -264,7 +265,7 @@ fn axis_input(obs: &Observation, axis: usize, reference: RefPoint) -> AxisInput 
 
 impl Controller for Decoupled {
     fn name(&self) -> &'static str {
-        self.name
+        self.kind.name()
     }
 
     fn update(&mut self, obs: &Observation, reference: &Reference, dt: f64) -> Output {

@@ -12,7 +12,10 @@
 
 use super::autopilot::{AutopilotConfig, Decoupled};
 use super::fuzzy::{Active, FuzzySystem, InputSets, RuleTable, SparseRegressor};
+use super::kind::ControllerKind;
+use super::spec::{self, E, GainSpec, P, Rule, Search, Spec, T};
 use super::{AxisInput, AxisLaw, Controller, FreeGain, Limits, Tunable, lyapunov};
+use crate::{axes, backbone_k, backbone_lambda, gain};
 use serde::{Deserialize, Serialize};
 
 /// Settings of one axis of the adaptive IT2 fuzzy controller. An axis table in a gains file
@@ -167,30 +170,105 @@ impl It2AxisConfig {
 
     /// Check every field; the message names the bad field and the accepted range.
     pub fn validate(&self) -> Result<(), String> {
-        let positive = [
-            ("k", self.k),
-            ("lambda", self.lambda),
-            ("eta", self.eta),
-            ("gamma_scale", self.gamma_scale),
-            ("kp", self.kp),
-            ("kd", self.kd),
-            ("q[0]", self.q[0]),
-            ("q[1]", self.q[1]),
-            ("weight_limit", self.weight_limit),
-        ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name} must be finite and > 0, got {v}"));
-            }
-        }
-        if let Some(g) = self.gravity
-            && !(g.gamma.is_finite() && g.gamma > 0.0)
-        {
-            return Err(format!(
-                "gravity.gamma must be finite and > 0, got {}",
-                g.gamma
-            ));
-        }
+        Self::SPEC.validate(self, "")
+    }
+
+    /// The spec rows (control::spec): PARAM `IT2_<axis>_<suffix>` (and `T1_…`, without FOU);
+    /// the tuner's handles per axis: the backbone gain K ∈ [0.1, 200], its slope
+    /// λ ∈ [0.1, 50] (the reference error dynamics of eq. 21 follow as K_p = λ², K_d = 2λ,
+    /// unless `free_error_dynamics` makes λ_A = √K_p a handle of its own), the adaptation
+    /// speed `gamma_scale` ∈ [10⁻³, 10³], the shape of Q (`q_ratio` = Q₂₂ / Q₁₁ ∈ [10⁻³, 10],
+    /// which sets the ratio P₂₂ / P₂₁, i.e. the time constant of the error combination that
+    /// drives the adaptation), the scale of the error universe (`error_scale` ∈ [0.1, 100]:
+    /// the error centres are Section 4.1's times this factor, the usual input scaling factor
+    /// of a fuzzy controller) and the gravity term's γ_g when there is one, all log-scale;
+    /// for a type-2 configuration also the footprint shared by every set ([`FOU_SEARCH`]).
+    /// (The scale of Q is left out: Γ, η̂ and Q₁₁ act on the adaptation only through their
+    /// product, which `gamma_scale` already spans.)
+    pub const SPEC: Spec<Self> = Spec::rows(&[
+        backbone_k!("PD backbone gain K (Table 2)"),
+        backbone_lambda!(),
+        gain!(
+            eta,
+            "",
+            Positive,
+            "eta-hat, scaling of B = [0, eta] (Table 2)"
+        )
+        .param("ETA", 0.01, 1000.0),
+        gain!(
+            gamma_scale,
+            "",
+            Positive,
+            "factor on the adaptation gains Gamma"
+        )
+        .param("GSCALE", 0.0001, 1000.0)
+        .search(1e-3, 1e3),
+        gain!(q[0], "", Positive, "Q11 of A^T P + P A = -Q"),
+        gain!(q[1], "", Positive, "Q22 of A^T P + P A = -Q"),
+        GainSpec::new(
+            "q_ratio",
+            "",
+            Rule::Positive,
+            "Q22 / Q11, the shape of Q",
+            |a: &Self| Some(a.q[1] / a.q[0]),
+            |a, v| a.q[1] = a.q[0] * v,
+        )
+        .search(1e-3, 10.0),
+        gain!(kp, "1/s^2", Positive, "Kp of the error dynamics A (eq. 21)")
+            .param("KP", 0.001, 10000.0),
+        gain!(kd, "1/s", Positive, "Kd of the error dynamics A (eq. 21)")
+            .param("KD", 0.001, 1000.0),
+        gain!(
+            weight_limit,
+            "N",
+            Positive,
+            "bound on every fuzzy weight |W|"
+        )
+        .param("WLIM", 0.01, 1000.0),
+        gain!(
+            fou,
+            "",
+            Fraction,
+            "footprint of uncertainty of the fuzzy sets"
+        )
+        .param("FOU", 0.0, 0.99),
+        GainSpec::new(
+            "error_scale",
+            "",
+            Rule::Positive,
+            "error centres / Section 4.1's",
+            |a: &Self| Some(a.error_centres[4] / PAPER_ERROR_CENTRES[4]),
+            |a, v| a.error_centres = PAPER_ERROR_CENTRES.map(|c| c * v),
+        )
+        .search(0.1, 100.0),
+        GainSpec::new(
+            "error_lambda",
+            "1/s",
+            Rule::Positive,
+            "lambda_A of the error dynamics (with free_error_dynamics)",
+            |a: &Self| a.free_error_dynamics.then(|| a.kp.sqrt()),
+            |a, v| (a.kp, a.kd) = (v * v, 2.0 * v),
+        )
+        .search(0.1, 50.0),
+        GainSpec::new(
+            "gravity_gamma",
+            "",
+            Rule::Positive,
+            "adaptation gain of the gravity term (with gravity)",
+            |a: &Self| a.gravity.map(|g| g.gamma),
+            |a, v| {
+                if let Some(g) = a.gravity.as_mut() {
+                    g.gamma = v;
+                }
+            },
+        )
+        .search(1e-3, 1e3),
+    ])
+    .checked(Self::check)
+    .after_search(Self::tie_error_dynamics);
+
+    /// Γ non-negative and the fuzzy sets valid.
+    fn check(&self) -> Result<(), String> {
         if !self.gamma.iter().all(|g| g.is_finite() && *g >= 0.0) {
             return Err(format!(
                 "gamma must be finite and >= 0, got {:?}",
@@ -199,7 +277,23 @@ impl It2AxisConfig {
         }
         self.fuzzy().validate()
     }
+
+    /// After the tuner set λ: K_p = λ², K_d = 2λ, unless λ_A is free.
+    fn tie_error_dynamics(&mut self) {
+        if !self.free_error_dynamics {
+            (self.kp, self.kd) = (self.lambda * self.lambda, 2.0 * self.lambda);
+        }
+    }
 }
+
+/// How the tuner searches the footprint shared by every set of a type-2 configuration
+/// (linear: it spans less than a decade, from the type-1 system at 0).
+pub const FOU_SEARCH: Search = Search {
+    name: None,
+    min: 0.0,
+    max: 0.45,
+    log: false,
+};
 
 /// Settings of the three axes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -240,24 +334,20 @@ impl It2Config {
             .any(|a| a.fou > 0.0)
     }
 
-    /// Validate the three axes.
+    /// Validate the three axes; the message names the field as `axis.field`.
     pub fn validate(&self) -> Result<(), String> {
-        self.elevation
-            .validate()
-            .map_err(|m| format!("elevation: {m}"))?;
-        self.pitch.validate().map_err(|m| format!("pitch: {m}"))?;
-        self.travel.validate().map_err(|m| format!("travel: {m}"))
+        spec::validate(self)
     }
 
-    /// Build the controller under `name` (`it2`, or `t1` for a type-1 configuration).
+    /// Build the controller as `kind` (`it2`, or `t1` for a type-1 configuration).
     pub fn build(
         &self,
-        name: &'static str,
+        kind: ControllerKind,
         autopilot: AutopilotConfig,
     ) -> Result<Box<dyn Controller>, String> {
         self.validate()?;
         Ok(Box::new(Decoupled::new(
-            name,
+            kind,
             autopilot,
             Box::new(It2Law::new(&self.elevation)?),
             Box::new(It2Law::new(&self.pitch)?),
@@ -266,84 +356,27 @@ impl It2Config {
     }
 }
 
-/// The tuner's handles: per axis the backbone gain K, its slope λ (the reference error
-/// dynamics of eq. 21 follow as K_p = λ², K_d = 2λ), the adaptation speed `gamma_scale` and
-/// the shape of Q (`q_ratio` = Q₂₂ / Q₁₁, which sets the ratio P₂₂ / P₂₁, i.e. the time
-/// constant of the error combination that drives the adaptation), the scale of the error
-/// universe (`error_scale`: the error centres are Section 4.1's times this factor, the usual
-/// input scaling factor of a fuzzy controller); for a type-2 configuration
-/// also the footprint width shared by every set. (The scale of Q is left out: Γ, η̂ and Q₁₁
-/// act on the adaptation only through their product, which `gamma_scale` already spans.)
+axes!(It2Config {
+    elevation: E => It2AxisConfig::SPEC,
+    pitch: P => It2AxisConfig::SPEC,
+    travel: T => It2AxisConfig::SPEC,
+});
+
+/// The searched rows of [`It2AxisConfig::SPEC`], axis after axis, then for a type-2
+/// configuration the shared footprint `fou` ([`FOU_SEARCH`]).
 impl Tunable for It2Config {
     fn free_gains(&self) -> Vec<FreeGain> {
-        let mut out = Vec::new();
-        let axes = [
-            ("elevation", &self.elevation),
-            ("pitch", &self.pitch),
-            ("travel", &self.travel),
-        ];
-        for (axis, a) in axes {
-            let g = |field: &str, value: f64, min: f64, max: f64| FreeGain {
-                name: format!("{axis}.{field}"),
-                value,
-                min,
-                max,
-                log: true,
-            };
-            out.push(g("k", a.k, 0.1, 200.0));
-            out.push(g("lambda", a.lambda, 0.1, 50.0));
-            out.push(g("gamma_scale", a.gamma_scale, 1e-3, 1e3));
-            out.push(g("q_ratio", a.q[1] / a.q[0], 1e-3, 10.0));
-            out.push(g(
-                "error_scale",
-                a.error_centres[4] / PAPER_ERROR_CENTRES[4],
-                0.1,
-                100.0,
-            ));
-            if a.free_error_dynamics {
-                out.push(g("error_lambda", a.kp.sqrt(), 0.1, 50.0));
-            }
-            if let Some(grav) = a.gravity {
-                out.push(g("gravity_gamma", grav.gamma, 1e-3, 1e3));
-            }
-        }
+        let mut out = spec::free_gains(self);
         if self.is_type2() {
-            let fou = self.elevation.fou;
-            out.push(FreeGain {
-                name: "fou".into(),
-                value: fou,
-                min: 0.0,
-                max: 0.45,
-                log: false,
-            });
+            out.push(FOU_SEARCH.free_gain("fou".into(), self.elevation.fou));
         }
         out
     }
 
     fn set_free_gains(&mut self, values: &[f64]) {
         let type2 = self.is_type2();
-        let mut v = values.iter().copied();
-        for a in [&mut self.elevation, &mut self.pitch, &mut self.travel] {
-            let mut next = |old: f64| v.next().unwrap_or(old);
-            a.k = next(a.k);
-            a.lambda = next(a.lambda);
-            a.gamma_scale = next(a.gamma_scale);
-            let ratio = next(a.q[1] / a.q[0]);
-            a.q[1] = a.q[0] * ratio;
-            let scale = next(a.error_centres[4] / PAPER_ERROR_CENTRES[4]);
-            a.error_centres = PAPER_ERROR_CENTRES.map(|c| c * scale);
-            let error_lambda = if a.free_error_dynamics {
-                next(a.kp.sqrt())
-            } else {
-                a.lambda
-            };
-            a.kp = error_lambda * error_lambda;
-            a.kd = 2.0 * error_lambda;
-            if let Some(g) = a.gravity.as_mut() {
-                g.gamma = next(g.gamma);
-            }
-        }
-        if let (true, Some(fou)) = (type2, v.next()) {
+        let used = spec::set_free_gains(self, values);
+        if let (true, Some(&fou)) = (type2, values.get(used)) {
             for a in [&mut self.elevation, &mut self.pitch, &mut self.travel] {
                 a.fou = fou;
             }
@@ -764,7 +797,7 @@ mod tests {
             }),
             ..It2AxisConfig::elevation()
         };
-        assert!(bad.validate().unwrap_err().contains("gravity.gamma"));
+        assert!(bad.validate().unwrap_err().contains("gravity_gamma"));
     }
 
     #[test]

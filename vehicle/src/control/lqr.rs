@@ -12,8 +12,11 @@
 //! control period, solved in code by the structure-preserving doubling algorithm.
 
 use super::autopilot::{AutopilotConfig, clamp_rotors, rotor_forces};
-use super::{Controller, ELEVATION, Fault, FreeGain, Limits, Observation, Output, PITCH, RefPoint};
-use super::{Reference, TRAVEL, Tunable};
+use super::kind::ControllerKind;
+use super::spec::{self, Spec};
+use super::{Controller, ELEVATION, Fault, Limits, Observation, Output, PITCH, RefPoint};
+use super::{Reference, TRAVEL};
+use crate::{axes, gain};
 use heli_sim::HeliParams;
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -68,8 +71,8 @@ impl Default for LqrConfig {
     /// slow integral tail of 2 mrad at 10 s and 40 % more ζ_e.
     fn default() -> Self {
         Self {
-            q: [400.0, 11.0, 25.0, 4.0, 0.25, 64.0, 2500.0, 1000.0],
-            r: [0.04, 0.1],
+            q: DEFAULT_Q,
+            r: DEFAULT_R,
             period: 0.01,
             integral_limit: 2.0,
             pitch_limit: 0.6,
@@ -78,44 +81,73 @@ impl Default for LqrConfig {
     }
 }
 
-/// Names of the state weights, for messages and the tuner.
-const Q_NAMES: [&str; N] = [
-    "eps",
-    "theta",
-    "psi",
-    "eps_rate",
-    "theta_rate",
-    "psi_rate",
-    "int_eps",
-    "int_psi",
-];
+/// Bryson's Q of [`LqrConfig::default`], the centre of each weight's search range.
+const DEFAULT_Q: [f64; N] = [400.0, 11.0, 25.0, 4.0, 0.25, 64.0, 2500.0, 1000.0];
+/// Bryson's R of [`LqrConfig::default`].
+const DEFAULT_R: [f64; M] = [0.04, 0.1];
+
+/// A Q weight's row: PARAM `LQR_Q_<suffix>`, searched under `q.<name>` over eight decades
+/// around Bryson's default.
+macro_rules! q_row {
+    ($i:literal, $suffix:literal, $name:literal, $what:literal) => {
+        gain!(q[$i], "", Positive, concat!("Q weight on ", $what))
+            .param(concat!("Q_", $suffix), 1e-6, 1e9)
+            .search_as(
+                concat!("q.", $name),
+                DEFAULT_Q[$i] * 1e-4,
+                DEFAULT_Q[$i] * 1e4,
+            )
+    };
+}
 
 impl LqrConfig {
-    /// Check Q, R, the period and the limit finite and positive, the model valid and not
-    /// degenerate (a hover thrust of 0 makes travel uncontrollable), and that the Riccati
-    /// equation solves.
+    /// The spec rows (control::spec): PARAM `LQR_<suffix>`; the tuner searches the eight Q
+    /// weights and R[1] (u2), log-scale, each over eight decades around Bryson's default
+    /// (10⁻⁴ to 10⁴ times it); R[0] stays fixed because scaling Q and R together leaves K
+    /// unchanged. The model and the Riccati solution are checked after the rows.
+    pub const SPEC: Spec<Self> = Spec::rows(&[
+        q_row!(0, "E", "eps", "elevation"),
+        q_row!(1, "P", "theta", "pitch"),
+        q_row!(2, "T", "psi", "travel"),
+        q_row!(3, "DE", "eps_rate", "elevation rate"),
+        q_row!(4, "DP", "theta_rate", "pitch rate"),
+        q_row!(5, "DT", "psi_rate", "travel rate"),
+        q_row!(6, "IE", "int_eps", "elevation error integral"),
+        q_row!(7, "IT", "int_psi", "travel error integral"),
+        gain!(r[0], "1/N^2", Positive, "R weight on the collective thrust")
+            .param("R_U1", 1e-6, 1e6),
+        gain!(
+            r[1],
+            "1/N^2",
+            Positive,
+            "R weight on the differential thrust"
+        )
+        .param("R_U2", 1e-6, 1e6)
+        .search_as("r.u2", DEFAULT_R[1] * 1e-4, DEFAULT_R[1] * 1e4),
+        gain!(
+            period,
+            "s",
+            Positive,
+            "control period the gains are designed for"
+        ),
+        gain!(
+            integral_limit,
+            "rad.s",
+            Positive,
+            "bound on each integral state"
+        )
+        .param("ILIM", 1e-4, 100.0),
+    ])
+    .checked(Self::check);
+
+    /// Check every gain by its spec row (Q, R, the period and the limit finite and
+    /// positive), the model valid and not degenerate (a hover thrust of 0 makes travel
+    /// uncontrollable), and that the Riccati equation solves.
     pub fn validate(&self) -> Result<(), String> {
-        for (i, v) in self.q.iter().enumerate() {
-            if !(v.is_finite() && *v > 0.0) {
-                return Err(format!(
-                    "lqr.q[{i}] ({}) must be finite and > 0, got {v}",
-                    Q_NAMES[i]
-                ));
-            }
-        }
-        for (i, v) in self.r.iter().enumerate() {
-            if !(v.is_finite() && *v > 0.0) {
-                return Err(format!("lqr.r[{i}] must be finite and > 0, got {v}"));
-            }
-        }
-        for (name, v) in [
-            ("period", self.period),
-            ("integral_limit", self.integral_limit),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("lqr.{name} must be finite and > 0, got {v}"));
-            }
-        }
+        spec::validate(self)
+    }
+
+    fn check(&self) -> Result<(), String> {
         self.model
             .validate()
             .map_err(|m| format!("lqr.model: {m}"))?;
@@ -162,38 +194,7 @@ impl LqrConfig {
     }
 }
 
-impl Tunable for LqrConfig {
-    /// The eight Q weights and R[1] (u2), log-scale, each over eight decades around Bryson's
-    /// default (10⁻⁴ to 10⁴ times it); R[0] stays fixed because scaling Q and R together
-    /// leaves K unchanged.
-    fn free_gains(&self) -> Vec<FreeGain> {
-        let d = LqrConfig::default();
-        let mut g: Vec<FreeGain> = (0..N)
-            .map(|i| FreeGain {
-                name: format!("q.{}", Q_NAMES[i]),
-                value: self.q[i],
-                min: d.q[i] * 1e-4,
-                max: d.q[i] * 1e4,
-                log: true,
-            })
-            .collect();
-        g.push(FreeGain {
-            name: "r.u2".into(),
-            value: self.r[1],
-            min: d.r[1] * 1e-4,
-            max: d.r[1] * 1e4,
-            log: true,
-        });
-        g
-    }
-
-    fn set_free_gains(&mut self, values: &[f64]) {
-        if values.len() == N + 1 {
-            self.q.copy_from_slice(&values[..N]);
-            self.r[1] = values[N];
-        }
-    }
-}
+axes!(tunable LqrConfig => LqrConfig::SPEC);
 
 /// The linearisation of eqs (1a)–(1c) about hover (ε = 0, θ = 0, u1 = −G/L_a), continuous
 /// time, states [ε, θ, ψ, ε̇, θ̇, ψ̇] and inputs [Δu1, u2]:
@@ -341,7 +342,7 @@ impl Lqr {
 
 impl Controller for Lqr {
     fn name(&self) -> &'static str {
-        "lqr"
+        ControllerKind::Lqr.name()
     }
 
     /// u = −K (x − x_ref), u1 = −G/L_a + Δu1, with the u2 row applied as a pitch loop
@@ -614,7 +615,7 @@ mod tests {
             q: [0.0; N],
             ..Default::default()
         };
-        assert!(cfg.validate().unwrap_err().contains("lqr.q[0]"));
+        assert!(cfg.validate().unwrap_err().contains("q.0"));
         let mut ctrl = cfg.build(AutopilotConfig::default());
         let out = ctrl.update(&Observation::default(), &Reference::default(), 0.01);
         assert_eq!(out.fault, Some(Fault::NonFinite));
@@ -628,20 +629,6 @@ mod tests {
         ctrl.update(&Observation::default(), &Reference::default(), 0.005);
         let k = *ctrl.gain().unwrap();
         assert!((k - cfg.gain(0.005).unwrap()).norm() < 1e-12);
-    }
-
-    #[test]
-    fn free_gains_round_trip() {
-        let mut cfg = LqrConfig::default();
-        let g = cfg.free_gains();
-        assert_eq!(g.len(), N + 1);
-        assert!(g.iter().all(|g| g.min <= g.value && g.value <= g.max));
-        let values: Vec<f64> = (1..=9).map(f64::from).collect();
-        cfg.set_free_gains(&values);
-        assert_eq!(
-            cfg.free_gains().iter().map(|g| g.value).collect::<Vec<_>>(),
-            values
-        );
     }
 
     #[test]

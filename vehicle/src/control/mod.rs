@@ -28,6 +28,7 @@ pub mod lyapunov;
 pub mod pid;
 pub mod reference;
 pub mod registry;
+pub mod spec;
 
 use serde::{Deserialize, Serialize};
 

@@ -6,7 +6,10 @@
 //! axis) has to be found by the integrator, exactly as the paper's PID would have to.
 
 use super::autopilot::{AutopilotConfig, Decoupled};
-use super::{AxisInput, AxisLaw, Controller, FreeGain, Limits, Tunable};
+use super::kind::ControllerKind;
+use super::spec::{self, E, P, Spec, T};
+use super::{AxisInput, AxisLaw, Controller, Limits};
+use crate::{axes, backbone_k, backbone_lambda, gain};
 use serde::{Deserialize, Serialize};
 
 /// Gains of one PID axis law.
@@ -28,40 +31,18 @@ pub struct PidAxisConfig {
 }
 
 impl PidAxisConfig {
-    fn check(&self, axis: &str) -> Result<(), String> {
-        let positive = [
-            ("k", self.k),
-            ("lambda", self.lambda),
-            ("integral_limit", self.integral_limit),
-        ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("pid.{axis}.{name} must be finite and > 0, got {v}"));
-            }
-        }
-        if !(self.ki.is_finite() && self.ki >= 0.0) {
-            return Err(format!(
-                "pid.{axis}.ki must be finite and >= 0, got {}",
-                self.ki
-            ));
-        }
-        Ok(())
-    }
-
-    fn gains(&self, axis: &str) -> Vec<FreeGain> {
-        let gain = |name: &str, value: f64, min: f64, max: f64| FreeGain {
-            name: format!("{axis}.{name}"),
-            value,
-            min,
-            max,
-            log: true,
-        };
-        vec![
-            gain("k", self.k, 0.1, 200.0),
-            gain("lambda", self.lambda, 0.1, 50.0),
-            gain("ki", self.ki, 1e-3, 1e3),
-        ]
-    }
+    /// The spec rows (control::spec): PARAM `PID_<axis>_<suffix>`, the tuner's
+    /// K ∈ [0.1, 200] N·s/rad and λ ∈ [0.1, 50] 1/s (the `it2` ranges, so that the backbone
+    /// is searched alike) and K_i ∈ [10⁻³, 10³] N/(rad·s), all log-scale.
+    pub const SPEC: Spec<Self> = Spec::rows(&[
+        backbone_k!("PD backbone gain K on s = de + lambda e"),
+        backbone_lambda!(),
+        gain!(ki, "N/(rad.s)", NonNegative, "integral gain Ki (0 = off)")
+            .param("KI", 0.0, 10000.0)
+            .search(1e-3, 1e3),
+        gain!(integral_limit, "N", Positive, "bound on the integral term")
+            .param("ILIM", 0.001, 100.0),
+    ]);
 }
 
 /// The `pid` controller: one [`PidAxisConfig`] per axis.
@@ -110,17 +91,15 @@ impl Default for PidConfig {
 }
 
 impl PidConfig {
-    /// Check every gain is finite and positive (K_i may be 0).
+    /// Check every gain by its spec row (finite and positive; K_i may be 0).
     pub fn validate(&self) -> Result<(), String> {
-        self.elevation.check("elevation")?;
-        self.pitch.check("pitch")?;
-        self.travel.check("travel")
+        spec::validate(self)
     }
 
     /// The `pid` controller behind the decoupling autopilot.
     pub fn build(&self, autopilot: AutopilotConfig) -> Box<dyn Controller> {
         Box::new(Decoupled::new(
-            "pid",
+            ControllerKind::Pid,
             autopilot,
             Box::new(PidLaw::new(self.elevation.clone())),
             Box::new(PidLaw::new(self.pitch.clone())),
@@ -129,28 +108,11 @@ impl PidConfig {
     }
 }
 
-impl Tunable for PidConfig {
-    /// K, λ and K_i of each axis (ε, θ, ψ), all log-scale: K ∈ [0.1, 200] N·s/rad and
-    /// λ ∈ [0.1, 50] 1/s (the `it2` ranges, so the backbone is searched alike), K_i ∈
-    /// [10⁻³, 10³] N/(rad·s).
-    fn free_gains(&self) -> Vec<FreeGain> {
-        let mut g = self.elevation.gains("elevation");
-        g.extend(self.pitch.gains("pitch"));
-        g.extend(self.travel.gains("travel"));
-        g
-    }
-
-    fn set_free_gains(&mut self, values: &[f64]) {
-        for (axis, v) in [&mut self.elevation, &mut self.pitch, &mut self.travel]
-            .into_iter()
-            .zip(values.chunks(3))
-        {
-            if let [k, lambda, ki] = *v {
-                (axis.k, axis.lambda, axis.ki) = (k, lambda, ki);
-            }
-        }
-    }
-}
+axes!(tunable PidConfig {
+    elevation: E => PidAxisConfig::SPEC,
+    pitch: P => PidAxisConfig::SPEC,
+    travel: T => PidAxisConfig::SPEC,
+});
 
 /// One axis of the PID baseline: v = −K (ė + λe) − K_i ∫e dt.
 ///
@@ -429,29 +391,6 @@ mod tests {
         let inp = input(-0.02, 0.1);
         law.preset(&inp, 4.4);
         assert!((law.update(&inp, 0.01) - 4.4).abs() < 1e-12);
-    }
-
-    #[test]
-    fn validate_names_the_bad_field() {
-        let mut cfg = PidConfig::default();
-        assert!(cfg.validate().is_ok());
-        cfg.travel.lambda = f64::NAN;
-        let err = cfg.validate().unwrap_err();
-        assert!(err.contains("travel.lambda"), "{err}");
-    }
-
-    #[test]
-    fn free_gains_round_trip() {
-        let mut cfg = PidConfig::default();
-        let gains = cfg.free_gains();
-        assert_eq!(gains.len(), 9);
-        for g in &gains {
-            assert!(g.min <= g.value && g.value <= g.max, "{g:?}");
-        }
-        let values: Vec<f64> = (0..9).map(|i| 1.0 + i as f64).collect();
-        cfg.set_free_gains(&values);
-        let back: Vec<f64> = cfg.free_gains().iter().map(|g| g.value).collect();
-        assert_eq!(back, values);
     }
 
     #[test]

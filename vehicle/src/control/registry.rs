@@ -9,6 +9,7 @@ use super::it2::It2Config;
 use super::lqr::LqrConfig;
 use super::pid::PidConfig;
 use super::reference::ReferenceConfig;
+use super::spec::{Axes, Visit, VisitMut};
 use super::{Controller, Tunable};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -135,8 +136,8 @@ pub fn build(kind: ControllerKind, gains: &Gains) -> Result<Box<dyn Controller>,
     };
     let ap = gains.autopilot;
     match kind {
-        ControllerKind::It2 => gains.it2.build(kind.name(), ap).map_err(invalid),
-        ControllerKind::T1 => gains.t1.type1().build(kind.name(), ap).map_err(invalid),
+        ControllerKind::It2 => gains.it2.build(kind, ap).map_err(invalid),
+        ControllerKind::T1 => gains.t1.type1().build(kind, ap).map_err(invalid),
         ControllerKind::Pid => gains
             .pid
             .validate()
@@ -157,6 +158,30 @@ pub fn build(kind: ControllerKind, gains: &Gains) -> Result<Box<dyn Controller>,
             .validate()
             .map(|()| gains.lqr.build(ap))
             .map_err(invalid),
+    }
+}
+
+/// Each axis of `kind`'s configuration inside `gains`, with its spec rows (control::spec).
+pub fn visit_axes(kind: ControllerKind, gains: &Gains, v: &mut impl Visit) {
+    match kind {
+        ControllerKind::It2 => gains.it2.visit(v),
+        ControllerKind::T1 => gains.t1.visit(v),
+        ControllerKind::Pid => gains.pid.visit(v),
+        ControllerKind::Adaptive => gains.adaptive.visit(v),
+        ControllerKind::Asmc => gains.asmc.visit(v),
+        ControllerKind::Lqr => gains.lqr.visit(v),
+    }
+}
+
+/// [`visit_axes`], mutably.
+pub fn visit_axes_mut(kind: ControllerKind, gains: &mut Gains, v: &mut impl VisitMut) {
+    match kind {
+        ControllerKind::It2 => gains.it2.visit_mut(v),
+        ControllerKind::T1 => gains.t1.visit_mut(v),
+        ControllerKind::Pid => gains.pid.visit_mut(v),
+        ControllerKind::Adaptive => gains.adaptive.visit_mut(v),
+        ControllerKind::Asmc => gains.asmc.visit_mut(v),
+        ControllerKind::Lqr => gains.lqr.visit_mut(v),
     }
 }
 

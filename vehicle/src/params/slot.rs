@@ -1,56 +1,79 @@
 //! Where a gain parameter lives in [`Gains`]: the table's dotted path (`it2.elevation.k`,
 //! `lqr.q.3`) resolved to the typed field, so a PARAM_SET writes one `f64` in place (no
 //! serialisation round trip), and which controllers a change can affect, so only those are
-//! rebuilt to validate it.
+//! rebuilt to validate it. A controller's gains are found through their spec rows
+//! (control::spec), the shared sections (autopilot, reference, estimator) by name.
 
-use crate::control::adaptive::{AdaptiveAxisConfig, AdaptiveElevationConfig};
-use crate::control::asmc::AsmcAxisConfig;
-use crate::control::it2::It2AxisConfig;
-use crate::control::pid::PidAxisConfig;
-use crate::control::registry::{ControllerKind, Gains};
+use crate::control::registry::{ControllerKind, Gains, visit_axes, visit_axes_mut};
+use crate::control::spec::{Axis, Spec, Visit, VisitMut};
 
-/// The field at `path` (a [`Binding::Gain`](super::table::Binding::Gain) path), or `None`
+/// The number at `path` (a [`Binding::Gain`](super::table::Binding::Gain) path), or `None`
 /// when there is no number there (or the optional flight-reference limits are off).
-pub fn gain_slot<'a>(g: &'a mut Gains, path: &str) -> Option<&'a mut f64> {
+pub fn gain_value(g: &Gains, path: &str) -> Option<f64> {
+    let (section, rest) = path.split_once('.')?;
+    match section.parse::<ControllerKind>() {
+        Ok(kind) => {
+            let mut find = Find { rest, value: None };
+            visit_axes(kind, g, &mut find);
+            find.value
+        }
+        Err(_) => shared_slot(&mut g.clone(), path).copied(),
+    }
+}
+
+/// Write `value` at `path`; `None` (and nothing changed) when there is no number there.
+pub fn set_gain(g: &mut Gains, path: &str, value: f64) -> Option<()> {
+    let (section, rest) = path.split_once('.')?;
+    match section.parse::<ControllerKind>() {
+        Ok(kind) => {
+            let mut write = Write {
+                rest,
+                value,
+                done: false,
+            };
+            visit_axes_mut(kind, g, &mut write);
+            write.done.then_some(())
+        }
+        Err(_) => shared_slot(g, path).map(|v| *v = value),
+    }
+}
+
+/// Reads the row at `axis.field` = `rest`.
+struct Find<'a> {
+    rest: &'a str,
+    value: Option<f64>,
+}
+
+impl Visit for Find<'_> {
+    fn axis<A>(&mut self, axis: Axis, a: &A, spec: &Spec<A>) {
+        if let Some(r) = spec.rows.iter().find(|r| axis.path(r.field) == self.rest) {
+            self.value = (r.get)(a);
+        }
+    }
+}
+
+/// Writes the row at `axis.field` = `rest`, where the gain exists.
+struct Write<'a> {
+    rest: &'a str,
+    value: f64,
+    done: bool,
+}
+
+impl VisitMut for Write<'_> {
+    fn axis<A>(&mut self, axis: Axis, a: &mut A, spec: &Spec<A>) {
+        if let Some(r) = spec.rows.iter().find(|r| axis.path(r.field) == self.rest)
+            && (r.get)(a).is_some()
+        {
+            (r.set)(a, self.value);
+            self.done = true;
+        }
+    }
+}
+
+/// The field at `path` in the sections every controller shares.
+fn shared_slot<'a>(g: &'a mut Gains, path: &str) -> Option<&'a mut f64> {
     let parts: Vec<&str> = path.split('.').collect();
     match parts.as_slice() {
-        ["it2", axis, field] => it2(
-            pick(
-                axis,
-                [&mut g.it2.elevation, &mut g.it2.pitch, &mut g.it2.travel],
-            )?,
-            field,
-        ),
-        ["t1", axis, field] => it2(
-            pick(
-                axis,
-                [&mut g.t1.elevation, &mut g.t1.pitch, &mut g.t1.travel],
-            )?,
-            field,
-        ),
-        ["pid", axis, field] => pid(
-            pick(
-                axis,
-                [&mut g.pid.elevation, &mut g.pid.pitch, &mut g.pid.travel],
-            )?,
-            field,
-        ),
-        ["adaptive", "elevation", field] => adaptive_elevation(&mut g.adaptive.elevation, field),
-        ["adaptive", axis, field] => adaptive(
-            pick2(axis, [&mut g.adaptive.pitch, &mut g.adaptive.travel])?,
-            field,
-        ),
-        ["asmc", axis, field] => asmc(
-            pick(
-                axis,
-                [&mut g.asmc.elevation, &mut g.asmc.pitch, &mut g.asmc.travel],
-            )?,
-            field,
-        ),
-        ["lqr", "q", i] => g.lqr.q.get_mut(i.parse::<usize>().ok()?),
-        ["lqr", "r", i] => g.lqr.r.get_mut(i.parse::<usize>().ok()?),
-        ["lqr", "integral_limit"] => Some(&mut g.lqr.integral_limit),
-        ["lqr", "pitch_limit"] => Some(&mut g.lqr.pitch_limit),
         ["autopilot", "signal_limit"] => Some(&mut g.autopilot.signal_limit),
         ["autopilot", "pitch_limit"] => Some(&mut g.autopilot.pitch_limit),
         ["autopilot", "pitch_filter_omega"] => Some(&mut g.autopilot.pitch_filter_omega),
@@ -80,78 +103,6 @@ pub fn affected(path: &str) -> &'static [ControllerKind] {
     section
         .parse::<ControllerKind>()
         .map_or(all, |k| &all[k.index()..=k.index()])
-}
-
-fn pick<'a, T>(axis: &str, [e, p, t]: [&'a mut T; 3]) -> Option<&'a mut T> {
-    match axis {
-        "elevation" => Some(e),
-        "pitch" => Some(p),
-        "travel" => Some(t),
-        _ => None,
-    }
-}
-
-fn pick2<'a, T>(axis: &str, [p, t]: [&'a mut T; 2]) -> Option<&'a mut T> {
-    match axis {
-        "pitch" => Some(p),
-        "travel" => Some(t),
-        _ => None,
-    }
-}
-
-fn it2<'a>(a: &'a mut It2AxisConfig, field: &str) -> Option<&'a mut f64> {
-    match field {
-        "k" => Some(&mut a.k),
-        "lambda" => Some(&mut a.lambda),
-        "eta" => Some(&mut a.eta),
-        "gamma_scale" => Some(&mut a.gamma_scale),
-        "kp" => Some(&mut a.kp),
-        "kd" => Some(&mut a.kd),
-        "weight_limit" => Some(&mut a.weight_limit),
-        "fou" => Some(&mut a.fou),
-        _ => None,
-    }
-}
-
-fn pid<'a>(a: &'a mut PidAxisConfig, field: &str) -> Option<&'a mut f64> {
-    match field {
-        "k" => Some(&mut a.k),
-        "lambda" => Some(&mut a.lambda),
-        "ki" => Some(&mut a.ki),
-        "integral_limit" => Some(&mut a.integral_limit),
-        _ => None,
-    }
-}
-
-fn adaptive_elevation<'a>(a: &'a mut AdaptiveElevationConfig, field: &str) -> Option<&'a mut f64> {
-    match field {
-        "k" => Some(&mut a.k),
-        "lambda" => Some(&mut a.lambda),
-        "gamma_inertia" => Some(&mut a.gamma_inertia),
-        "gamma_gravity" => Some(&mut a.gamma_gravity),
-        _ => None,
-    }
-}
-
-fn adaptive<'a>(a: &'a mut AdaptiveAxisConfig, field: &str) -> Option<&'a mut f64> {
-    match field {
-        "k" => Some(&mut a.k),
-        "lambda" => Some(&mut a.lambda),
-        "gamma" => Some(&mut a.gamma),
-        _ => None,
-    }
-}
-
-fn asmc<'a>(a: &'a mut AsmcAxisConfig, field: &str) -> Option<&'a mut f64> {
-    match field {
-        "k" => Some(&mut a.k),
-        "lambda" => Some(&mut a.lambda),
-        "k_bar" => Some(&mut a.k_bar),
-        "dead_zone" => Some(&mut a.dead_zone),
-        "k_max" => Some(&mut a.k_max),
-        "boundary_layer" => Some(&mut a.boundary_layer),
-        _ => None,
-    }
 }
 
 #[cfg(test)]
@@ -195,8 +146,8 @@ mod tests {
                 continue;
             };
             let mut g = base.clone();
-            let slot = gain_slot(&mut g, path).unwrap_or_else(|| panic!("{path}"));
-            *slot = 12345.5;
+            set_gain(&mut g, path, 12345.5).unwrap_or_else(|| panic!("{path}"));
+            assert_eq!(gain_value(&g, path), Some(12345.5), "{path}");
             let after = flat(&g);
             let changed: Vec<_> = before
                 .iter()
@@ -214,7 +165,11 @@ mod tests {
         assert_eq!(affected("lqr.q.3"), [ControllerKind::Lqr]);
         assert_eq!(affected("autopilot.signal_limit"), ControllerKind::ALL);
         assert_eq!(affected("reference.omega_n"), ControllerKind::ALL);
-        assert!(gain_slot(&mut Gains::default(), "it2.nope.k").is_none());
-        assert!(gain_slot(&mut Gains::default(), "lqr.q.99").is_none());
+        assert!(gain_value(&Gains::default(), "it2.nope.k").is_none());
+        assert!(gain_value(&Gains::default(), "lqr.q.99").is_none());
+        assert!(set_gain(&mut Gains::default(), "pid.elevation.nope", 1.0).is_none());
+        // A structure option that is off has no gain to write.
+        assert!(gain_value(&Gains::default(), "it2.elevation.gravity_gamma").is_none());
+        assert!(set_gain(&mut Gains::default(), "it2.elevation.gravity_gamma", 1.0).is_none());
     }
 }

@@ -6,7 +6,7 @@
 //! deserialize, then build every controller to validate. A write that any step refuses
 //! changes nothing.
 
-use super::slot::{self, gain_slot};
+use super::slot::{self, gain_value, set_gain};
 use super::table::{Binding, Kind, PARAMS, ParamDef, Setting};
 use crate::control::registry::{self, ControllerKind, Gains};
 use heli_protocol::FlightMode;
@@ -281,13 +281,12 @@ impl ParamStore {
     /// Recompute the cached values from gains, controller and settings.
     fn refresh(&mut self) {
         self.cached = settings_of(&self.settings);
-        let mut scratch = self.gains.clone();
         self.values = PARAMS
             .iter()
             .map(|p| match &p.binding {
                 Binding::Controller => self.controller as f64,
                 Binding::Setting(s) => self.settings.get(&key(*s)).copied().unwrap_or(f64::NAN),
-                Binding::Gain(path) => gain_slot(&mut scratch, path).map_or(f64::NAN, |v| *v),
+                Binding::Gain(path) => gain_value(&self.gains, path).unwrap_or(f64::NAN),
             })
             .collect();
     }
@@ -359,7 +358,7 @@ fn check_value(def: &ParamDef, value: f64) -> Result<(), ParamError> {
 /// controller the change can affect.
 fn with_gain(gains: &Gains, path: &str, value: f64) -> Result<Gains, String> {
     let mut next = gains.clone();
-    *gain_slot(&mut next, path).ok_or_else(|| format!("no gain at {path}"))? = value;
+    set_gain(&mut next, path, value).ok_or_else(|| format!("no gain at {path}"))?;
     for kind in slot::affected(path) {
         registry::build(*kind, &next).map_err(|e| e.to_string())?;
     }

@@ -7,7 +7,8 @@
 //!
 //! [`Gains`]: crate::control::registry::Gains
 
-use crate::control::registry::ControllerKind;
+use crate::control::registry::{ControllerKind, Gains, visit_axes};
+use crate::control::spec::{Axis, Spec, Visit};
 use std::sync::LazyLock;
 
 /// Where a parameter's value lives.
@@ -89,144 +90,40 @@ pub const FS_ACTIONS: &[(f64, &str)] = &[(0.0, "none"), (1.0, "HOLD"), (4.0, "LA
 /// The table, built once.
 pub static PARAMS: LazyLock<Vec<ParamDef>> = LazyLock::new(build);
 
-/// One gain of a controller axis: (suffix, field, unit, min, max, description).
-type GainSpec = (
-    &'static str,
-    &'static str,
-    &'static str,
-    f64,
-    f64,
-    &'static str,
-);
+/// The PARAM rows of a controller's gains: one per spec row with a PARAM (control::spec),
+/// in row order axis after axis, named `PREFIX_AXIS_SUFFIX` (`PREFIX_SUFFIX` without axes),
+/// bound to `section.axis.field`, described as `what, axis: doc`.
+struct GainParams<'a> {
+    out: &'a mut Vec<ParamDef>,
+    kind: ControllerKind,
+    prefix: &'a str,
+    what: &'a str,
+}
 
-const AXES: [(&str, &str, &str); 3] = [
-    ("E", "elevation", "elevation"),
-    ("P", "pitch", "pitch"),
-    ("T", "travel", "travel"),
-];
-
-const IT2_GAINS: &[GainSpec] = &[
-    (
-        "K",
-        "k",
-        "N.s/rad",
-        0.01,
-        500.0,
-        "PD backbone gain K (Table 2)",
-    ),
-    (
-        "LAMBDA",
-        "lambda",
-        "1/s",
-        0.01,
-        100.0,
-        "sliding-surface slope lambda",
-    ),
-    (
-        "ETA",
-        "eta",
-        "",
-        0.01,
-        1000.0,
-        "eta-hat, scaling of B = [0, eta] (Table 2)",
-    ),
-    (
-        "GSCALE",
-        "gamma_scale",
-        "",
-        0.0001,
-        1000.0,
-        "factor on the adaptation gains Gamma",
-    ),
-    (
-        "KP",
-        "kp",
-        "1/s^2",
-        0.001,
-        10000.0,
-        "Kp of the error dynamics A (eq. 21)",
-    ),
-    (
-        "KD",
-        "kd",
-        "1/s",
-        0.001,
-        1000.0,
-        "Kd of the error dynamics A (eq. 21)",
-    ),
-    (
-        "WLIM",
-        "weight_limit",
-        "N",
-        0.01,
-        1000.0,
-        "bound on every fuzzy weight |W|",
-    ),
-];
-
-const FOU: GainSpec = (
-    "FOU",
-    "fou",
-    "",
-    0.0,
-    0.99,
-    "footprint of uncertainty of the fuzzy sets",
-);
-
-const PID_GAINS: &[GainSpec] = &[
-    (
-        "K",
-        "k",
-        "N.s/rad",
-        0.01,
-        500.0,
-        "PD backbone gain K on s = de + lambda e",
-    ),
-    (
-        "LAMBDA",
-        "lambda",
-        "1/s",
-        0.01,
-        100.0,
-        "sliding-surface slope lambda",
-    ),
-    (
-        "KI",
-        "ki",
-        "N/(rad.s)",
-        0.0,
-        10000.0,
-        "integral gain Ki (0 = off)",
-    ),
-    (
-        "ILIM",
-        "integral_limit",
-        "N",
-        0.001,
-        100.0,
-        "bound on the integral term",
-    ),
-];
-
-fn axis_gains(
-    out: &mut Vec<ParamDef>,
-    prefix: &str,
-    section: &str,
-    what: &str,
-    specs: &[GainSpec],
-) {
-    for (letter, axis, axis_name) in AXES {
-        for &(suffix, field, unit, min, max, desc) in specs {
-            out.push(ParamDef {
-                name: format!("{prefix}_{letter}_{suffix}"),
-                unit,
-                min,
-                max,
-                default: None,
-                kind: Kind::Real,
-                description: format!("{what}, {axis_name}: {desc}"),
-                binding: Binding::Gain(format!("{section}.{axis}.{field}")),
-            });
+impl Visit for GainParams<'_> {
+    fn axis<A>(&mut self, axis: Axis, _: &A, spec: &Spec<A>) {
+        // The type-1 ablation's footprint is always 0 (It2Config::type1): no T1 FOU.
+        let skip = if self.kind == ControllerKind::T1 {
+            "fou"
+        } else {
+            ""
+        };
+        for r in spec.rows.iter().filter(|r| r.field != skip) {
+            let Some(p) = r.param else { continue };
+            let (name, description) = if axis.letter.is_empty() {
+                (
+                    format!("{}_{}", self.prefix, p.suffix),
+                    format!("{}: {}", self.what, r.doc),
+                )
+            } else {
+                (
+                    format!("{}_{}_{}", self.prefix, axis.letter, p.suffix),
+                    format!("{}, {}: {}", self.what, axis.name, r.doc),
+                )
+            };
+            let path = format!("{}.{}", self.kind, axis.path(r.field));
+            self.out
+                .push(gain(&name, &path, r.unit, p.min, p.max, &description));
         }
     }
 }
@@ -358,140 +255,23 @@ fn build() -> Vec<ParamDef> {
         1000.0,
         "rate estimator bandwidth, travel",
     ));
-    let mut it2 = IT2_GAINS.to_vec();
-    it2.push(FOU);
-    axis_gains(&mut t, "IT2", "it2", "it2", &it2);
-    axis_gains(&mut t, "T1", "t1", "t1 (type-1 ablation)", IT2_GAINS);
-    axis_gains(&mut t, "PID", "pid", "pid", PID_GAINS);
-    for (letter, axis, axis_name) in AXES {
-        let path = |f: &str| format!("adaptive.{axis}.{f}");
-        let name = |f: &str| format!("ADP_{letter}_{f}");
-        let what = |d: &str| format!("adaptive, {axis_name}: {d}");
-        t.push(gain(
-            &name("K"),
-            &path("k"),
-            "N.s/rad",
-            0.01,
-            500.0,
-            &what("gain K on s = de + lambda e"),
-        ));
-        t.push(gain(
-            &name("LAMBDA"),
-            &path("lambda"),
-            "1/s",
-            0.01,
-            100.0,
-            &what("sliding-surface slope lambda"),
-        ));
-        if axis == "elevation" {
-            t.push(gain(
-                &name("GAM_J"),
-                &path("gamma_inertia"),
-                "",
-                0.0,
-                1e6,
-                &what("adaptation gain of the inertia weight"),
-            ));
-            t.push(gain(
-                &name("GAM_G"),
-                &path("gamma_gravity"),
-                "",
-                0.0,
-                1e6,
-                &what("adaptation gain of the gravity weight"),
-            ));
-        } else {
-            t.push(gain(
-                &name("GAMMA"),
-                &path("gamma"),
-                "",
-                0.0,
-                1e6,
-                &what("adaptation gain of the inertia weight"),
-            ));
-        }
+    let defaults = Gains::default();
+    for (kind, prefix, what) in [
+        (ControllerKind::It2, "IT2", "it2"),
+        (ControllerKind::T1, "T1", "t1 (type-1 ablation)"),
+        (ControllerKind::Pid, "PID", "pid"),
+        (ControllerKind::Adaptive, "ADP", "adaptive"),
+        (ControllerKind::Asmc, "ASMC", "asmc"),
+        (ControllerKind::Lqr, "LQR", "lqr"),
+    ] {
+        let mut v = GainParams {
+            out: &mut t,
+            kind,
+            prefix,
+            what,
+        };
+        visit_axes(kind, &defaults, &mut v);
     }
-    let asmc: &[GainSpec] = &[
-        ("K", "k", "N.s/rad", 0.01, 500.0, "PD backbone gain K"),
-        (
-            "LAMBDA",
-            "lambda",
-            "1/s",
-            0.01,
-            100.0,
-            "sliding-surface slope lambda",
-        ),
-        (
-            "KBAR",
-            "k_bar",
-            "N/rad",
-            0.0,
-            1e5,
-            "adaptation rate of the switching gain",
-        ),
-        (
-            "DZ",
-            "dead_zone",
-            "rad/s",
-            0.0,
-            100.0,
-            "dead zone on |s| of the gain adaptation",
-        ),
-        ("KMAX", "k_max", "N", 0.0, 1000.0, "largest switching gain"),
-        (
-            "BL",
-            "boundary_layer",
-            "rad/s",
-            0.0,
-            100.0,
-            "boundary-layer width (0 = pure sgn)",
-        ),
-    ];
-    axis_gains(&mut t, "ASMC", "asmc", "asmc", asmc);
-    let lqr_q = [
-        ("E", "elevation"),
-        ("P", "pitch"),
-        ("T", "travel"),
-        ("DE", "elevation rate"),
-        ("DP", "pitch rate"),
-        ("DT", "travel rate"),
-        ("IE", "elevation error integral"),
-        ("IT", "travel error integral"),
-    ];
-    for (i, (n, d)) in lqr_q.iter().enumerate() {
-        t.push(gain(
-            &format!("LQR_Q_{n}"),
-            &format!("lqr.q.{i}"),
-            "",
-            1e-6,
-            1e9,
-            &format!("lqr: Q weight on {d}"),
-        ));
-    }
-    t.push(gain(
-        "LQR_R_U1",
-        "lqr.r.0",
-        "1/N^2",
-        1e-6,
-        1e6,
-        "lqr: R weight on the collective thrust",
-    ));
-    t.push(gain(
-        "LQR_R_U2",
-        "lqr.r.1",
-        "1/N^2",
-        1e-6,
-        1e6,
-        "lqr: R weight on the differential thrust",
-    ));
-    t.push(gain(
-        "LQR_ILIM",
-        "lqr.integral_limit",
-        "rad.s",
-        1e-4,
-        100.0,
-        "lqr: bound on each integral state",
-    ));
     use Setting::*;
     let hz = (0.0, 100.0);
     t.extend([
