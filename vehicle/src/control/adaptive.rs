@@ -484,18 +484,6 @@ mod tests {
     }
 
     #[test]
-    fn config_round_trips_through_toml() {
-        let cfg = AdaptiveConfig::default();
-        let text = toml::to_string(&cfg).unwrap();
-        assert_eq!(toml::from_str::<AdaptiveConfig>(&text).unwrap(), cfg);
-        // A missing table takes its default; a partial axis table is an error (no silent defaults
-        // from another axis).
-        assert_eq!(toml::from_str::<AdaptiveConfig>("").unwrap(), cfg);
-        assert!(toml::from_str::<AdaptiveConfig>("bogus = 1.0\n").is_err());
-        assert!(toml::from_str::<AdaptiveConfig>("[pitch]\nk = 3.0\n").is_err());
-    }
-
-    #[test]
     fn closed_loop_nominal_steps_with_feedforward() {
         let mut ctrl = AdaptiveConfig::default().build(AutopilotConfig::default());
         let run = test_loop::nominal(ctrl.as_mut());

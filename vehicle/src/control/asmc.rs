@@ -409,18 +409,6 @@ mod tests {
     }
 
     #[test]
-    fn config_round_trips_through_toml() {
-        let cfg = AsmcConfig::default();
-        let text = toml::to_string(&cfg).unwrap();
-        assert_eq!(toml::from_str::<AsmcConfig>(&text).unwrap(), cfg);
-        // A missing table takes its default; a partial axis table is an error (no silent defaults
-        // from another axis).
-        assert_eq!(toml::from_str::<AsmcConfig>("").unwrap(), cfg);
-        assert!(toml::from_str::<AsmcConfig>("bogus = 1.0\n").is_err());
-        assert!(toml::from_str::<AsmcConfig>("[pitch]\nk = 3.0\n").is_err());
-    }
-
-    #[test]
     fn closed_loop_nominal_steps_defaults() {
         let mut ctrl = AsmcConfig::default().build(AutopilotConfig::default());
         let run = test_loop::nominal(ctrl.as_mut());

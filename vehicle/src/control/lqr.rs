@@ -632,18 +632,6 @@ mod tests {
     }
 
     #[test]
-    fn config_round_trips_through_toml() {
-        let cfg = LqrConfig::default();
-        let text = toml::to_string(&cfg).unwrap();
-        assert_eq!(toml::from_str::<LqrConfig>(&text).unwrap(), cfg);
-        // A missing table takes its default; unknown fields are errors.
-        assert_eq!(toml::from_str::<LqrConfig>("").unwrap(), cfg);
-        assert!(toml::from_str::<LqrConfig>("bogus = 1.0\n").is_err());
-        let partial: LqrConfig = toml::from_str("r = [0.04, 0.2]\n").unwrap();
-        assert_eq!(partial.r[1], 0.2);
-    }
-
-    #[test]
     fn closed_loop_nominal_steps() {
         let mut ctrl = LqrConfig::default().build(AutopilotConfig::default());
         let run = test_loop::nominal(ctrl.as_mut());

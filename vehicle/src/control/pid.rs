@@ -394,18 +394,6 @@ mod tests {
     }
 
     #[test]
-    fn config_round_trips_through_toml() {
-        let cfg = PidConfig::default();
-        let text = toml::to_string(&cfg).unwrap();
-        assert_eq!(toml::from_str::<PidConfig>(&text).unwrap(), cfg);
-        // A missing table takes its default; a partial axis table is an error (no silent defaults
-        // from another axis).
-        assert_eq!(toml::from_str::<PidConfig>("").unwrap(), cfg);
-        assert!(toml::from_str::<PidConfig>("bogus = 1.0\n").is_err());
-        assert!(toml::from_str::<PidConfig>("[travel]\nk = 3.0\n").is_err());
-    }
-
-    #[test]
     fn closed_loop_nominal_steps() {
         let mut ctrl = PidConfig::default().build(AutopilotConfig::default());
         let run = test_loop::nominal(ctrl.as_mut());

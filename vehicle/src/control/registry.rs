@@ -256,6 +256,35 @@ mod tests {
         }
     }
 
+    /// A controller's configuration survives a gains file, a missing table takes its
+    /// defaults, an unknown field is refused, and so is `partial`, an axis table with some
+    /// fields only (each axis has its own defaults: none are taken from another axis).
+    fn round_trips<C>(partial: Option<&str>)
+    where
+        C: Default + PartialEq + std::fmt::Debug + Serialize + serde::de::DeserializeOwned,
+    {
+        let cfg = C::default();
+        let text = toml::to_string(&cfg).unwrap();
+        assert_eq!(toml::from_str::<C>(&text).unwrap(), cfg);
+        assert_eq!(toml::from_str::<C>("").unwrap(), cfg);
+        assert!(toml::from_str::<C>("bogus = 1.0\n").is_err());
+        if let Some(p) = partial {
+            assert!(toml::from_str::<C>(p).is_err(), "{p}");
+        }
+    }
+
+    #[test]
+    fn every_controller_configuration_round_trips_through_toml() {
+        round_trips::<It2Config>(Some("[pitch]\nk = 3.0\n"));
+        round_trips::<PidConfig>(Some("[travel]\nk = 3.0\n"));
+        round_trips::<AdaptiveConfig>(Some("[pitch]\nk = 3.0\n"));
+        round_trips::<AsmcConfig>(Some("[pitch]\nk = 3.0\n"));
+        round_trips::<LqrConfig>(None);
+        // lqr's fields are not per axis: a partial table keeps the other defaults.
+        let partial: LqrConfig = toml::from_str("r = [0.04, 0.2]\n").unwrap();
+        assert_eq!(partial.r[1], 0.2);
+    }
+
     #[test]
     fn gains_round_trip_through_toml() {
         let g = Gains::default();
