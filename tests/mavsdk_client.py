@@ -21,6 +21,7 @@ import time
 
 from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.action import Action
+from mavsdk.plugins.component_metadata import ComponentMetadata, MetadataType
 from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
 from mavsdk.plugins.offboard import Attitude, Offboard
@@ -33,6 +34,9 @@ MAV_CMD_DO_SET_MODE = 176
 MAV_CMD_MISSION_START = 300
 TRACK = 2
 DISCOVERY_TIMEOUT_S = 10.0
+# MAVSDK fetches general.json and parameters.json (~35 kB) over MAVLink FTP burst reads in
+# well under a second; with the burst's packets all carrying one seq it took ~75 s.
+METADATA_TIMEOUT_S = 15.0
 
 
 def emit(step, ok, value=None, error=None):
@@ -102,6 +106,15 @@ def scenario_data(system, tel):
     raw = MissionRaw(system)
     call("mission_upload", lambda: str(raw.upload_mission(mission_items())))
     call("mission_download", lambda: [item_tuple(it) for it in raw.download_mission()])
+    # Component metadata (COMPONENT_METADATA, then general.json and parameters.json by FTP).
+    metadata = ComponentMetadata(system)
+    available = []
+    metadata.subscribe_metadata_available(lambda d, _ud: available.append(d))
+    metadata.request_autopilot_component()
+    wait_for(lambda: any(d.type == MetadataType.PARAMETER for d in available), METADATA_TIMEOUT_S)
+    call("metadata_parameters", lambda: [
+        p["name"] for p in json.loads(
+            metadata.get_metadata(1, MetadataType.PARAMETER).json_metadata)["parameters"]])
 
 
 def scenario_modes(system, tel):

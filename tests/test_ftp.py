@@ -50,8 +50,11 @@ class FtpClient:
             self.conn.mav.file_transfer_protocol_send(0, 1, 1, list(payload))
         replies = []
         for _ in range(64):
+            # A reply carries seq + 1; a burst's packets are numbered on from there (MAVSDK
+            # drops a packet that repeats the previous one's seq as a duplicate).
+            want = (seq + 1 + len(replies)) % 65536
             m = wait_msg(self.conn, "FILE_TRANSFER_PROTOCOL", timeout=3.0,
-                         cond=lambda m: struct.unpack("<H", bytes(m.payload[:2]))[0] == seq + 1)
+                         cond=lambda m: struct.unpack("<H", bytes(m.payload[:2]))[0] == want)
             assert m is not None, f"no reply to opcode {opcode}"
             raw = bytes(m.payload)
             (_, session, op, size, req, burst, _, offset) = struct.unpack("<HBBBBBBI", raw[:12])

@@ -121,6 +121,11 @@ def test_mavsdk_telemetry_parameters_and_mission_transfer(vehicle, mavsdk_presen
         got = download(conn)
         assert [[m.seq, m.frame, m.command, m.param1, m.param2, m.param3, m.param4]
                 for m in got] == want
+        # Component metadata over MAVLink FTP: every parameter described. MAVSDK's burst
+        # download kept one packet per burst while the vehicle gave them all one seq.
+        names = steps["metadata_parameters"]["value"]
+        assert names is not None and len(names) == n_params and "REF_WN" in names, \
+            steps["metadata_parameters"]
 
 
 def test_mavsdk_arms_flies_offboard_set_points_and_its_hold_is_refused(vehicle, mavsdk_present):

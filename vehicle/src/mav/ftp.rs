@@ -226,12 +226,17 @@ impl FtpServer {
         } else {
             1
         };
-        let mut out = Vec::new();
+        let mut out: Vec<FtpMessage> = Vec::new();
         let mut at = start;
         while out.len() < packets && at < file.len() {
             let end = (at + chunk).min(file.len());
             let mut m = req.ack(file[at..end].to_vec());
             m.offset = at as u32;
+            // A burst's packets are numbered on from the request's seq + 1, as PX4, ArduPilot
+            // and MAVSDK's servers do: MAVSDK's client drops a packet repeating the previous
+            // seq as a duplicate, so with one seq for all it kept one packet per burst and
+            // asked again after its timeout (239 bytes per 0.5 s).
+            m.seq = req.seq.wrapping_add(1).wrapping_add(out.len() as u16);
             at = end;
             out.push(m);
         }

@@ -81,7 +81,7 @@ fn read_file_returns_the_file_and_eof_past_its_end() {
 }
 
 #[test]
-fn burst_read_streams_chunks_and_marks_the_last() {
+fn burst_read_streams_numbered_chunks_and_marks_the_last() {
     let (mut s, p) = server();
     let size = open(&mut s, &p, A, 0, "/metadata/parameters.json") as usize;
     assert!(
@@ -90,7 +90,9 @@ fn burst_read_streams_chunks_and_marks_the_last() {
     );
     let r = s.handle(A, &read_req(Opcode::BurstReadFile, 0, 0, 80), 0.0, &p);
     assert_eq!(r.len(), BURST_PACKETS);
-    assert!(r.iter().all(|m| m.data.len() == 80 && m.seq == 11));
+    assert!(r.iter().all(|m| m.data.len() == 80));
+    let seqs: Vec<u16> = r.iter().map(|m| m.seq).collect();
+    assert_eq!(seqs, (11..11 + BURST_PACKETS as u16).collect::<Vec<_>>());
     assert!(r[..BURST_PACKETS - 1].iter().all(|m| !m.burst_complete));
     assert!(r[BURST_PACKETS - 1].burst_complete);
     assert_eq!(r[5].offset, 400);
@@ -330,8 +332,13 @@ proptest::proptest! {
             }
             let out = s.handle(owner, &r, i as f64 * 0.5, &p);
             proptest::prop_assert!(!out.is_empty() && out.len() <= BURST_PACKETS);
-            proptest::prop_assert!(out.iter().all(|m| m.seq == r.seq.wrapping_add(1)
-                && m.req_opcode == r.opcode && m.data.len() <= MAX_DATA));
+            // One reply per request with seq + 1; a burst's packets numbered on from there.
+            let numbered = |(k, m): (usize, &FtpMessage)| {
+                m.seq == r.seq.wrapping_add(1).wrapping_add(k as u16)
+                    && m.req_opcode == r.opcode
+                    && m.data.len() <= MAX_DATA
+            };
+            proptest::prop_assert!(out.iter().enumerate().all(numbered));
             proptest::prop_assert!(s.open_sessions() <= MAX_SESSIONS);
         }
     }
