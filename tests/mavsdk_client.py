@@ -119,11 +119,12 @@ def scenario_data(system, tel):
 
 def scenario_modes(system, tel):
     """Arming, MAVSDK's mode changes (PX4-encoded), offboard set-points, MISSION_START."""
-    armed, attitudes = [], []
+    armed, attitudes, progress = [], [], []
     tel.subscribe_armed(lambda a, _ud: armed.append(a))
     tel.subscribe_attitude_euler(lambda a, _ud: attitudes.append(a))
     action, offboard, raw = Action(system), Offboard(system), MissionRaw(system)
     direct = MavlinkDirect(system)
+    raw.subscribe_mission_progress(lambda p, _ud: progress.append((p.current, p.total)))
     call("mission_upload", lambda: str(raw.upload_mission(mission_items())))
     # The vehicle refuses ARM until it has seen 0.5 s at rest: retry as a user would.
     for _ in range(20):
@@ -153,7 +154,12 @@ def scenario_modes(system, tel):
         sent=n_sent, roll_deg=last.roll_deg if last else None, yaw_deg=last.yaw_deg if last else None))
     call("mission_start_command", lambda: command_long(direct, system.get_system_id(),
                                                        MAV_CMD_MISSION_START, 0, 0))
-    time.sleep(2.0)  # HEARTBEAT is 1 Hz: the test's ground station sees MISSION
+    time.sleep(1.0)
+    # Jump to the last item (DO_SET_MISSION_CURRENT); MISSION_CURRENT reports it.
+    call("mission_set_current", lambda: str(raw.set_current_mission_item(2)))
+    emit("mission_progress", wait_for(lambda: progress and progress[-1] == (2, 3), 3.0),
+         value=progress[-4:])
+    time.sleep(1.0)  # HEARTBEAT is 1 Hz: the test's ground station sees MISSION
     call("land", lambda: str(action.land()))
     time.sleep(2.0)  # and LAND
     call("disarm", lambda: str(action.disarm()))

@@ -132,7 +132,8 @@ def test_mavsdk_arms_flies_offboard_set_points_and_its_hold_is_refused(vehicle, 
     """hold() sends PX4's DO_SET_MODE(129, 4, 3) (AUTO/LOITER): refused, the vehicle stays in
     HOLD (it used to read mode 4 = LAND). offboard.start() (PX4 mode 6) and
     mission_raw.start_mission() (PX4 4/4) are refused the same way; the vehicle's own mode
-    numbers and MISSION_START sent through MAVSDK work, and so do its attitude set-points."""
+    numbers and MISSION_START sent through MAVSDK work, and so do its attitude set-points,
+    set_current_mission_item and land()."""
     v = vehicle()
     conn = witness_conn(v)
     witness = Witness(conn)
@@ -165,6 +166,9 @@ def test_mavsdk_arms_flies_offboard_set_points_and_its_hold_is_refused(vehicle, 
     assert s["mission_start_command"]["value"] == mav.MAV_RESULT_ACCEPTED
     in_mission = witness.modes(s["mission_start_command"]["t"] + 0.3, s["land"]["t"])
     assert in_mission and {mode for mode, _ in in_mission} == {MISSION}, in_mission
+    # mission_raw.set_current_mission_item: the vehicle jumps, MAVSDK's progress follows.
+    assert s["mission_set_current"]["ok"], s["mission_set_current"]
+    assert s["mission_progress"]["ok"], s["mission_progress"]
     assert s["land"]["ok"], s["land"]
     assert LAND in {mode for mode, _ in witness.modes(s["land"]["t"], s["done"]["t"] + 1.0)}
     assert s["disarm"]["ok"], s["disarm"]
