@@ -5,6 +5,7 @@
 //! measured offline is what flies.
 
 use crate::control::estimator::RateEstimator;
+use crate::control::hover::HoverEstimate;
 use crate::control::reference::ReferenceGenerator;
 use crate::control::registry::{self, ControllerKind, Gains, RegistryError};
 use crate::control::{Controller, Observation, Output, Reference};
@@ -15,6 +16,10 @@ pub struct Pilot {
     gains: Gains,
     estimator: RateEstimator,
     reference: ReferenceGenerator,
+    /// The in-flight hover-thrust estimate the flight reference's limits are scaled with.
+    hover: HoverEstimate,
+    /// The estimate the reference's limits were last scaled for, N.
+    hover_applied: f64,
     kind: ControllerKind,
     controller: Box<dyn Controller>,
     last: Output,
@@ -40,9 +45,12 @@ impl Pilot {
     ) -> Result<Self, RegistryError> {
         let c = registry::build(kind, &gains)?;
         let (eps, psi) = (first.angles[0], first.angles[2]);
+        let hover = HoverEstimate::of_model(gains.reference.hover, &nominal_model(), eps);
         Ok(Self {
             estimator: RateEstimator::new(gains.estimator),
             reference: ReferenceGenerator::new(&gains.reference, eps, psi),
+            hover_applied: hover.nominal(),
+            hover,
             kind,
             controller: c,
             gains,
@@ -75,9 +83,35 @@ impl Pilot {
         };
         let reference = self.reference.step(m.t, dt);
         let out = self.controller.update(&obs, &reference, dt);
+        self.adapt_reference(m.angles[0], &reference, &out, dt);
         self.last = out;
         self.last_obs = obs;
         out
+    }
+
+    /// Update the hover-thrust estimate with this period's command and scale the flight
+    /// reference's limits for the next period (docs/control.md §2; no effect on the paper's
+    /// reference or with the adaptation off).
+    fn adapt_reference(&mut self, elevation: f64, reference: &Reference, out: &Output, dt: f64) {
+        let Some(base) = self.gains.reference.limits else {
+            return;
+        };
+        let h = self.hover.update(elevation, reference, out, dt);
+        if (h - self.hover_applied).abs() > 1e-12 * self.hover.nominal() {
+            let l = base.scaled_for_hover(
+                h,
+                self.hover.nominal(),
+                &nominal_model(),
+                &self.gains.autopilot,
+            );
+            self.reference.set_limits(&l);
+            self.hover_applied = h;
+        }
+    }
+
+    /// The in-flight estimate of the hover thrust, N (the nominal model's until lift-off).
+    pub fn hover_estimate(&self) -> f64 {
+        self.hover.estimate()
     }
 
     /// One control period towards the set-points `target` (ε, ψ), rad: the vehicle core
@@ -118,6 +152,9 @@ impl Pilot {
         next.handover(&self.last, &self.last_obs, &self.reference.output());
         self.controller = next;
         self.reference.set_config(&gains.reference);
+        self.hover.set_config(gains.reference.hover);
+        // The new configured limits, scaled again for the present estimate on the next tick.
+        self.hover_applied = self.hover.nominal();
         self.estimator = RateEstimator::new(gains.estimator);
         self.gains = gains;
         Ok(())
@@ -133,6 +170,8 @@ impl Pilot {
         self.controller.reset();
         self.estimator.reset();
         self.reference = ReferenceGenerator::new(&self.gains.reference, m.angles[0], m.angles[2]);
+        self.hover.reset(m.angles[0]);
+        self.hover_applied = self.hover.nominal();
         self.last = Output::default();
         self.last_obs = Observation {
             t: m.t,
@@ -150,4 +189,9 @@ impl Pilot {
     pub fn weights(&self) -> Vec<f64> {
         self.controller.weights()
     }
+}
+
+/// The model the vehicle knows (Table 1's): the flight reference's limits are derived on it.
+fn nominal_model() -> heli_sim::HeliParams {
+    heli_sim::HeliParams::default()
 }

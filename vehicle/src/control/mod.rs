@@ -21,6 +21,7 @@ pub mod asmc;
 pub mod autopilot;
 pub mod estimator;
 pub mod fuzzy;
+pub mod hover;
 pub mod it2;
 pub mod kind;
 pub mod lqr;

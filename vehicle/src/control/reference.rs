@@ -147,12 +147,30 @@ impl LimitedShaper {
         }
     }
 
+    /// New limits from the next step on, keeping the state (both stages' positions, rates
+    /// and the output's acceleration): for limits that change gradually in flight.
+    pub fn set_limits(&mut self, acc_max: f64, jerk_max: f64) {
+        self.acc_max = acc_max;
+        self.omega_jerk = jerk_max / (JERK_SHARE * acc_max);
+    }
+
     /// Advance by `dt` seconds.
     pub fn step(&mut self, dt: f64) -> RefPoint {
         let (w, a) = (self.omega, self.acc_max);
         let (x0, v0) = self.path;
-        let vel_cmd = sqrt_controller(self.target - x0, w / 2.0, BRAKING * a);
-        let acc = (2.0 * w * (vel_cmd - v0)).clamp(-a, a);
+        let error = self.target - x0;
+        let vel_cmd = sqrt_controller(error, w / 2.0, BRAKING * a);
+        let mut acc = (2.0 * w * (vel_cmd - v0)).clamp(-a, a);
+        // After the limit was lowered in flight ([`Self::set_limits`]) the path may move faster
+        // than the new limit can stop it at the set-point: it then brakes with what stopping
+        // there needs, v²/(2|e|) (at most what the earlier limit's braking curve allowed), so
+        // the reference does not overshoot. With fixed limits this never acts (v² ≤ 2a|e|).
+        if v0 * error > 0.0 {
+            let need = v0 * v0 / (2.0 * error.abs());
+            if need > a {
+                acc = -v0.signum() * need;
+            }
+        }
         let x1 = x0 + v0 * dt + acc * dt * dt / 2.0;
         self.path = (x1, v0 + acc * dt);
         // Stage 2, exact for the ramp input x0 + r t: y − (x(t) − 2r/ω₂) decays as
@@ -204,7 +222,18 @@ impl FlightLimits {
         ap: &super::autopilot::AutopilotConfig,
         rotor_lag: f64,
     ) -> Self {
-        let v1_h = (-model.gravity_torque() / model.l_a).max(ap.v1_min);
+        Self::derive_at(model, ap, rotor_lag, -model.gravity_torque() / model.l_a)
+    }
+
+    /// [`FlightLimits::derive`] for a hover thrust `hover` (N) in place of the model's −G/L_a
+    /// (the in-flight estimate of [`super::hover`]); the model's arms and inertias are kept.
+    pub fn derive_at(
+        model: &heli_sim::HeliParams,
+        ap: &super::autopilot::AutopilotConfig,
+        rotor_lag: f64,
+        hover: f64,
+    ) -> Self {
+        let v1_h = hover.max(ap.v1_min);
         let u1_max = 2.0 * ap.rotor_max * 0.9;
         let tilt_rotors = if u1_max.is_finite() && u1_max > v1_h {
             (v1_h / u1_max).acos()
@@ -252,6 +281,9 @@ pub struct ReferenceConfig {
     /// Shape the set-points within these limits (the flight reference); `None` (absent from
     /// a gains file) is the paper's unlimited filter.
     pub limits: Option<FlightLimits>,
+    /// The in-flight hover-thrust estimate that scales `limits` to the plant flown
+    /// ([`super::hover`]); `tau` = 0 keeps the limits as configured.
+    pub hover: super::hover::HoverConfig,
 }
 
 impl Default for ReferenceConfig {
@@ -260,6 +292,7 @@ impl Default for ReferenceConfig {
         Self {
             omega_n: 5.0,
             limits: Some(FlightLimits::default()),
+            hover: Default::default(),
         }
     }
 }
@@ -270,6 +303,7 @@ impl ReferenceConfig {
         Self {
             omega_n,
             limits: None,
+            hover: Default::default(),
         }
     }
 
@@ -424,6 +458,19 @@ impl ReferenceGenerator {
         }
     }
 
+    /// New flight-reference limits, keeping every shaper's state (the in-flight adaptation of
+    /// [`super::hover`]); no effect on an axis flying the paper's unlimited filter.
+    pub fn set_limits(&mut self, l: &FlightLimits) {
+        for (shaper, (acc, jerk)) in [
+            (&mut self.elevation, (l.elevation_acc, l.elevation_jerk)),
+            (&mut self.travel, (l.travel_acc, l.travel_jerk)),
+        ] {
+            if let Shaper::Limited(f) = shaper {
+                f.set_limits(acc, jerk);
+            }
+        }
+    }
+
     /// Present reference without advancing time.
     pub fn output(&self) -> super::Reference {
         super::Reference {
@@ -496,6 +543,30 @@ mod tests {
                 }
                 assert!((last.pos - step).abs() < 1e-6, "{step}: {last:?}");
                 eprintln!("a {acc} j {jerk} step {step}: within 0.01 after {settled:?} ticks");
+            }
+        }
+    }
+
+    #[test]
+    fn lowering_the_limits_in_flight_does_not_overshoot() {
+        // The in-flight adaptation lowers the limits during a manoeuvre, at any moment.
+        for at in [20, 50, 80, 110, 140] {
+            for share in [0.8, 0.5, 0.2] {
+                let mut f = LimitedShaper::new(5.0, 3.1, 7.5, 0.0);
+                f.target = 1.0;
+                let mut last = f.output();
+                for k in 0..3000 {
+                    if k == at {
+                        f.set_limits(share * 3.1, share * 7.5);
+                    }
+                    last = f.step(0.01);
+                    assert!(last.pos < 1.0 + 1e-9, "{at} {share} {k}: {last:?}");
+                    assert!(
+                        last.acc.abs() <= 3.1 * (1.0 + 1e-9),
+                        "{at} {share} {k}: {last:?}"
+                    );
+                }
+                assert!((last.pos - 1.0).abs() < 1e-6, "{at} {share}: {last:?}");
             }
         }
     }

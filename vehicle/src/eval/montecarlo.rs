@@ -27,7 +27,7 @@
 
 use super::metrics::{Metrics, Outcome};
 use super::run::{RunSpec, gains_for_profile, run};
-use super::trim::{Envelope, Infeasible, Margins, feasibility};
+use super::trim::{Envelope, Infeasible, Margins, ReferenceDemand, feasibility};
 use crate::control::registry::{self, ControllerKind, Gains};
 use heli_sim::{Axis, Disturbance, DisturbanceKind, HeliParams, Profile, Scenario};
 use rand::{Rng, RngExt, SeedableRng};
@@ -289,7 +289,11 @@ impl MonteCarlo {
     pub fn envelope(&self) -> Envelope {
         let g = gains_for_profile(&self.gains, &self.profile);
         Envelope {
-            travel_acc: g.reference.limits.map(|l| l.travel_acc),
+            reference: g.reference.limits.map(|limits| ReferenceDemand {
+                limits,
+                autopilot: g.autopilot,
+                adaptive: g.reference.hover.enabled(),
+            }),
             ..Envelope::of(&self.profile, &g.autopilot)
         }
     }

@@ -125,6 +125,7 @@ pub fn gains_for_profile(gains: &Gains, profile: &Profile) -> Gains {
     if let Some(stops) = &profile.stops {
         let stop = (-stops.pitch_min).min(stops.pitch_max);
         g.autopilot.pitch_limit = g.autopilot.pitch_limit.min(0.9 * stop);
+        g.reference.hover.rests_on_table = profile.initial[0] <= stops.elevation_min + 1e-9;
     }
     if g.reference.limits.is_some() {
         g.reference.limits = Some(FlightLimits::derive(

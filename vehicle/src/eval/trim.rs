@@ -9,6 +9,7 @@
 //! forces F_f = (u1 + u2) / 2, F_b = (u1 − u2) / 2.
 
 use crate::control::autopilot::AutopilotConfig;
+use crate::control::reference::FlightLimits;
 use heli_sim::{DisturbanceKind, HeliParams, Profile, Scenario};
 use serde::Serialize;
 
@@ -87,8 +88,9 @@ pub struct Infeasible {
     pub lift_off: bool,
     /// The trim holds, but following the flight reference's largest travel acceleration
     /// against the travel disturbance needs a pitch beyond its share of the envelope at the
-    /// trim thrust: the plant cannot fly the reference it is given (it was derived from the
-    /// nominal plant). Such a draw is still flown, but counted apart.
+    /// trim thrust: the plant cannot fly the reference it is given (derived from the nominal
+    /// plant, and with the in-flight adaptation scaled for the plant's hover thrust, not for
+    /// its arms and inertias). Such a draw is still flown, but counted apart.
     #[serde(default)]
     pub reference: bool,
 }
@@ -117,10 +119,38 @@ pub struct Envelope {
     pub pitch: f64,
     /// Elevation of the table the helicopter starts on, if it starts on one, rad.
     pub table: Option<f64>,
-    /// The largest travel acceleration the reference asks for, rad/s² (the flight
-    /// reference's limit); `None` for the paper's unlimited reference (no reference test:
-    /// its 1 rad step asks more than the nominal plant can give).
-    pub travel_acc: Option<f64>,
+    /// What the flight reference asks for; `None` for the paper's unlimited reference (no
+    /// reference test: its 1 rad step asks more than the nominal plant can give).
+    pub reference: Option<ReferenceDemand>,
+}
+
+/// The flight reference a draw is asked to follow, for the reference test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceDemand {
+    /// The configured limits (derived on the nominal model for the profile).
+    pub limits: FlightLimits,
+    /// The autopilot limits they were derived with.
+    pub autopilot: AutopilotConfig,
+    /// Whether the pilot scales the limits with its in-flight hover-thrust estimate
+    /// (`reference.hover`, docs/control.md §2).
+    pub adaptive: bool,
+}
+
+impl ReferenceDemand {
+    /// The largest travel acceleration the reference asks a plant of hover thrust `hover` (N,
+    /// the v1 / cos ε of its trim) for, rad/s²: the configured limit, or with the adaptation
+    /// the limit scaled for `hover` ([`FlightLimits::scaled_for_hover`]: the value the
+    /// estimate converges to at that trim).
+    pub fn travel_acc(&self, hover: f64) -> f64 {
+        if !self.adaptive {
+            return self.limits.travel_acc;
+        }
+        let model = HeliParams::default();
+        let nominal = -model.gravity_torque() / model.l_a;
+        self.limits
+            .scaled_for_hover(hover, nominal, &model, &self.autopilot)
+            .travel_acc
+    }
 }
 
 impl Envelope {
@@ -136,34 +166,47 @@ impl Envelope {
             table: stops
                 .filter(|s| profile.initial[0] <= s.elevation_min + 1e-9)
                 .map(|s| s.elevation_min),
-            travel_acc: None,
+            reference: None,
         }
     }
 }
 
-/// The scenario's persistent acceleration disturbances (no end time), summed per axis.
-pub fn persistent_disturbance(scenario: &Scenario) -> [f64; 3] {
+/// The sets of persistent acceleration disturbances (summed per axis) that act together at some
+/// moment of `scenario`: none, then each onset in time order adding its disturbance (they start
+/// at different times, so a plant can meet the travel disturbance before an elevation
+/// disturbance changes the thrust it hovers with; testing only "all or none" missed that).
+pub fn disturbance_stages(scenario: &Scenario) -> Vec<[f64; 3]> {
+    let mut steps: Vec<(f64, usize, f64)> = scenario
+        .disturbances
+        .iter()
+        .filter_map(|x| match x.kind {
+            DisturbanceKind::Acceleration {
+                magnitude,
+                duration: None,
+            } => Some((x.t, x.axis.index(), magnitude)),
+            _ => None,
+        })
+        .collect();
+    steps.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut d = [0.0; 3];
-    for x in &scenario.disturbances {
-        if let DisturbanceKind::Acceleration {
-            magnitude,
-            duration: None,
-        } = x.kind
-        {
-            d[x.axis.index()] += magnitude;
-        }
+    let mut out = vec![d];
+    for (_, axis, magnitude) in steps {
+        d[axis] += magnitude;
+        out.push(d);
     }
-    d
+    out
 }
 
 /// Classify plant `p` flying `scenario` in `envelope`: trim at every set-point of the scenario,
-/// with and without its persistent disturbances (they start part-way through the run), and,
+/// under every set of its persistent disturbances acting together at some moment
+/// ([`disturbance_stages`]: they start part-way through the run), and,
 /// where the helicopter starts on a table, lift-off from it within the limits. With a
-/// reference travel acceleration a, also the reference test: at every such trim the pitch
-/// atan(J_ψ (a + |d_ψ|) / (L_a v1 cos ε)) that the reference's acceleration on top of the
-/// disturbance needs (eqs 1b, 2, 6) must stay within the pitch share of the envelope.
+/// flight reference, also the reference test: at every such trim the pitch
+/// atan(J_ψ (a + |d_ψ|) / (L_a v1 cos ε)) that the reference's travel acceleration a (for the
+/// trim's hover thrust v1 / cos ε, [`ReferenceDemand::travel_acc`]) on top of the disturbance
+/// needs (eqs 1b, 2, 6) must stay within the pitch share of the envelope.
 pub fn feasibility(p: &HeliParams, scenario: &Scenario, env: &Envelope, m: &Margins) -> Infeasible {
-    let d = persistent_disturbance(scenario);
+    let stages = disturbance_stages(scenario);
     let within = |v: f64, lo: f64, hi: f64| {
         let lo = if lo.is_finite() {
             lo * m.limit_share
@@ -180,7 +223,7 @@ pub fn feasibility(p: &HeliParams, scenario: &Scenario, env: &Envelope, m: &Marg
     let sig = env.signal_limit;
     let mut why = Infeasible::default();
     for step in &scenario.steps {
-        for dist in [d, [0.0; 3]] {
+        for &dist in &stages {
             let t = trim(p, step.elevation, dist);
             why.v1 |= t.v1.is_nan() || t.v1 < m.v1_min;
             let forces_ok = within(t.rotors.0, env.thrust.0, env.thrust.1)
@@ -188,7 +231,8 @@ pub fn feasibility(p: &HeliParams, scenario: &Scenario, env: &Envelope, m: &Marg
             let signals_ok = [t.v1, t.v2, t.u2].iter().all(|&v| within(v, -sig, sig));
             why.limits |= !(forces_ok && signals_ok);
             why.pitch |= t.pitch.is_nan() || t.pitch.abs() > m.pitch_share * env.pitch;
-            if let Some(a) = env.travel_acc {
+            if let Some(r) = &env.reference {
+                let a = r.travel_acc(t.v1 / step.elevation.cos());
                 let v2 = p.j_travel * (a + dist[2].abs()) / p.l_a;
                 let pitch = (v2 / (t.v1 * step.elevation.cos())).atan();
                 why.reference |= !(t.v1 > 0.0 && pitch <= m.pitch_share * env.pitch);
@@ -198,7 +242,7 @@ pub fn feasibility(p: &HeliParams, scenario: &Scenario, env: &Envelope, m: &Marg
     if let Some(table) = env.table {
         // Level on the table the rotors must beat gravity (and a disturbance pushing down).
         let most = (2.0 * env.thrust.1).min(sig) * m.limit_share;
-        for dist in [d, [0.0; 3]] {
+        for &dist in &stages {
             let need = trim(p, table, dist).v1;
             why.lift_off |= need.is_nan() || need > most;
         }
@@ -294,12 +338,58 @@ mod tests {
     }
 
     #[test]
+    fn a_travel_disturbance_before_the_elevation_disturbance_is_tested_on_its_own() {
+        // A light plant whose travel disturbance needs a pitch it can hold only once an
+        // elevation disturbance (pushing down: more thrust) has started: with the travel one
+        // first, there is a moment it cannot hold; with the elevation one first, there is none.
+        // Hover thrust 0.64 N: the travel disturbance alone needs atan(2.15) = 1.14 rad at
+        // ε = 0.3, beyond 0.9 · 1.2; with the elevation disturbance's 1.57 N more, 0.54 rad.
+        let light = HeliParams {
+            m_w: 1.87 * 0.795,
+            ..HeliParams::default()
+        };
+        let with = |travel_at: f64, elevation_at: f64| {
+            let mut s = nominal();
+            for (t, axis, magnitude) in [
+                (travel_at, heli_sim::Axis::Travel, 0.8),
+                (elevation_at, heli_sim::Axis::Elevation, -1.0),
+            ] {
+                s.disturbances.push(heli_sim::Disturbance {
+                    t,
+                    axis,
+                    kind: DisturbanceKind::Acceleration {
+                        magnitude,
+                        duration: None,
+                    },
+                });
+            }
+            s
+        };
+        let m = Margins::default();
+        let travel_first = feasibility(&light, &with(1.0, 3.0), &paper(), &m);
+        assert!(travel_first.pitch, "{travel_first:?}");
+        let elevation_first = feasibility(&light, &with(3.0, 1.0), &paper(), &m);
+        assert!(!elevation_first.any(), "{elevation_first:?}");
+        assert_eq!(disturbance_stages(&with(1.0, 3.0)).len(), 3);
+        assert_eq!(disturbance_stages(&with(3.0, 1.0))[1], [-1.0, 0.0, 0.0]);
+    }
+
+    #[test]
     fn a_light_plant_that_cannot_follow_the_flight_reference_fails_only_the_reference_test() {
         // Paper profile, a flight reference of ψ̈ ≤ 3.1 rad/s²: the nominal plant needs
         // atan(1.568 · 3.1 / (4.41 · cos 0.3)) = 0.86 rad ≤ 0.9 · 1.2; a counterweight 15 %
         // lighter leaves G = −1.10 N·m, 1.67 N of hover thrust, and needs 1.25 rad.
+        let limits = FlightLimits {
+            travel_acc: 3.1,
+            ..FlightLimits::default()
+        };
+        let demand = ReferenceDemand {
+            limits,
+            autopilot: AutopilotConfig::default(),
+            adaptive: false,
+        };
         let env = Envelope {
-            travel_acc: Some(3.1),
+            reference: Some(demand),
             ..paper()
         };
         let m = Margins::default();
@@ -312,5 +402,15 @@ mod tests {
         assert!(why.reference && !why.at_trim() && why.any(), "{why:?}");
         // Without a reference limit (the paper's reference) there is no such test.
         assert!(!feasibility(&light, &nominal(), &paper(), &m).any());
+        // A reference scaled for the plant's hover thrust asks it for 1.67/4.41 of 3.1 rad/s²:
+        // 0.86 rad again.
+        let adaptive = Envelope {
+            reference: Some(ReferenceDemand {
+                adaptive: true,
+                ..demand
+            }),
+            ..paper()
+        };
+        assert!(!feasibility(&light, &nominal(), &adaptive, &m).any());
     }
 }

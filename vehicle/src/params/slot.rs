@@ -80,6 +80,7 @@ fn shared_slot<'a>(g: &'a mut Gains, path: &str) -> Option<&'a mut f64> {
         ["autopilot", "cos_min"] => Some(&mut g.autopilot.cos_min),
         ["autopilot", "v1_min"] => Some(&mut g.autopilot.v1_min),
         ["reference", "omega_n"] => Some(&mut g.reference.omega_n),
+        ["reference", "hover", "tau"] => Some(&mut g.reference.hover.tau),
         ["reference", "limits", field] => {
             let l = g.reference.limits.as_mut()?;
             match *field {

@@ -208,6 +208,14 @@ fn build() -> Vec<ParamDef> {
         ));
     }
     t.push(gain(
+        "REF_HOVER_TAU",
+        "reference.hover.tau",
+        "s",
+        0.0,
+        100.0,
+        "flight reference: shortest time constant of the in-flight hover-thrust estimate its limits are scaled with (growing to 2 s); 0 = off (nominal limits)",
+    ));
+    t.push(gain(
         "AP_SIG_LIM",
         "autopilot.signal_limit",
         "N",
