@@ -136,13 +136,16 @@ impl ProtocolMachine {
         }
         self.effects.push(Effect::Arm);
         self.tell(MavSeverity::MAV_SEVERITY_NOTICE, "armed");
+        // Arming is the user asking for HOLD (CURRENT_MODE.intended_custom_mode).
+        self.flight.intended = FlightMode::Hold;
         self.enter(FlightMode::Hold, snap, None);
         Ok(())
     }
 
-    /// ARM_DISARM p1 = 0.
+    /// ARM_DISARM p1 = 0. An accepted disarm is the user asking for STANDBY
+    /// (CURRENT_MODE.intended_custom_mode); a failsafe's disarm leaves what they asked for.
     pub(super) fn disarm(&mut self, force: bool) -> Result<(), Refusal> {
-        match self.flight.mode {
+        let result = match self.flight.mode {
             FlightMode::Standby => Ok(()),
             FlightMode::Land => {
                 self.disarm_now("disarmed");
@@ -153,7 +156,11 @@ impl ProtocolMachine {
                 Ok(())
             }
             m => Err(denied(format!("DISARM refused in {m}: use LAND"))),
+        };
+        if result.is_ok() {
+            self.flight.intended = FlightMode::Standby;
         }
+        result
     }
 
     /// The plant failed (dead or stale link, encoder fault): rotors off at once whatever

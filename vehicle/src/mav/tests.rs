@@ -1212,3 +1212,24 @@ fn preflight_storage() {
 
 #[path = "hostile_tests.rs"]
 mod hostile;
+
+#[test]
+fn current_mode_intended_follows_the_users_arm_and_disarm_not_a_failsafe() {
+    // Seen with MAVSDK's kill(): after a forced disarm in MISSION, CURRENT_MODE said STANDBY
+    // with intended MISSION, as if a failsafe had taken the vehicle out of the mission.
+    let mut h = H::tracking();
+    assert_eq!(h.v.flight.intended, FlightMode::Track);
+    let force = [0.0, 21196.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    assert_eq!(
+        h.cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, force, 0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(h.v.flight.intended, FlightMode::Standby);
+    h.arm();
+    assert_eq!(h.v.flight.intended, FlightMode::Hold);
+    // A failsafe leaves what the user asked for: that is how a ground station tells them apart.
+    assert_eq!(h.mode(FlightMode::Track), MavResult::MAV_RESULT_ACCEPTED);
+    h.v.plant_failed("test");
+    assert_eq!(h.v.mode(), FlightMode::Standby);
+    assert_eq!(h.v.flight.intended, FlightMode::Track);
+}
