@@ -134,25 +134,11 @@ impl AdaptiveElevationConfig {
     /// The spec rows (control::spec): PARAM `ADP_E_<suffix>`; the tuner's K ∈ [0.1, 200] and
     /// λ ∈ [0.1, 50] (the `it2` ranges) and each Γ over five decades around its default, all
     /// log-scale. Γ = 0 is accepted: that weight is not adapted.
+    #[rustfmt::skip]
     pub const SPEC: Spec<Self> = Spec::rows(&[
-        backbone_k!("gain K on s = de + lambda e"),
-        backbone_lambda!(),
-        gain!(
-            gamma_inertia,
-            "",
-            NonNegative,
-            "adaptation gain of the inertia weight"
-        )
-        .param("GAM_J", 0.0, 1e6)
-        .search(1e-2, 1e3),
-        gain!(
-            gamma_gravity,
-            "",
-            NonNegative,
-            "adaptation gain of the gravity weight"
-        )
-        .param("GAM_G", 0.0, 1e6)
-        .search(1e-1, 1e4),
+        backbone_k!("gain K on s = de + lambda e"), backbone_lambda!(),
+        gain!(gamma_inertia, "", NonNegative, "adaptation gain of the inertia weight").param("GAM_J", 0.0, 1e6).search(1e-2, 1e3),
+        gain!(gamma_gravity, "", NonNegative, "adaptation gain of the gravity weight").param("GAM_G", 0.0, 1e6).search(1e-1, 1e4),
     ])
     .checked(Self::check);
 
@@ -170,18 +156,11 @@ impl AdaptiveAxisConfig {
     pub const TRAVEL: Spec<Self> = Spec::rows(&Self::rows(1e-3)).checked(Self::check);
 
     /// K, λ and Γ, the latter searched over five decades from `gamma_min`.
+    #[rustfmt::skip]
     const fn rows(gamma_min: f64) -> [GainSpec<Self>; 3] {
         [
-            backbone_k!("gain K on s = de + lambda e"),
-            backbone_lambda!(),
-            gain!(
-                gamma,
-                "",
-                NonNegative,
-                "adaptation gain of the inertia weight"
-            )
-            .param("GAMMA", 0.0, 1e6)
-            .search(gamma_min, gamma_min * 1e5),
+            backbone_k!("gain K on s = de + lambda e"), backbone_lambda!(),
+            gain!(gamma, "", NonNegative, "adaptation gain of the inertia weight").param("GAMMA", 0.0, 1e6).search(gamma_min, gamma_min * 1e5),
         ]
     }
 
@@ -486,17 +465,8 @@ mod tests {
     #[test]
     fn closed_loop_nominal_steps_with_feedforward() {
         let mut ctrl = AdaptiveConfig::default().build(AutopilotConfig::default());
-        let run = test_loop::nominal(ctrl.as_mut());
-        eprintln!(
-            "adaptive (feed-forward): {run:?} weights {:?}",
-            ctrl.weights()
-        );
-        assert_eq!(run.faults, 0);
-        assert!(run.max_abs < 10.0, "{run:?}");
-        assert!(
-            run.end_error[0].abs() < 0.01 && run.end_error[1].abs() < 0.01,
-            "{run:?}"
-        );
+        let run = test_loop::nominal_bounded("adaptive (feed-forward)", ctrl.as_mut());
+        test_loop::assert_ends_within(&run, [0.01, 0.01]);
     }
 
     #[test]
@@ -506,12 +476,6 @@ mod tests {
             ..Default::default()
         };
         let mut ctrl = cfg.build(AutopilotConfig::default());
-        let run = test_loop::nominal(ctrl.as_mut());
-        eprintln!(
-            "adaptive (no feed-forward): {run:?} weights {:?}",
-            ctrl.weights()
-        );
-        assert_eq!(run.faults, 0);
-        assert!(run.max_abs < 10.0, "{run:?}");
+        test_loop::nominal_bounded("adaptive (no feed-forward)", ctrl.as_mut());
     }
 }

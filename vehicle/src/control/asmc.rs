@@ -48,36 +48,14 @@ impl AsmcAxisConfig {
     /// and λ ∈ [0.1, 50] (the `it2` ranges), k̄ ∈ [10⁻², 10³] N/rad, k_max ∈ [10⁻², 50] N,
     /// φ ∈ [10⁻³, 2] rad/s, all log-scale (it cannot reach the pure-sign φ = 0; that variant is
     /// selected by configuration). k̄ = 0 is accepted: a fixed switching gain k̂ = k̂(0).
+    #[rustfmt::skip]
     pub const SPEC: Spec<Self> = Spec::rows(&[
-        backbone_k!("PD backbone gain K"),
-        backbone_lambda!(),
-        gain!(
-            k_bar,
-            "N/rad",
-            NonNegative,
-            "adaptation rate of the switching gain"
-        )
-        .param("KBAR", 0.0, 1e5)
-        .search(1e-2, 1e3),
-        gain!(
-            dead_zone,
-            "rad/s",
-            NonNegative,
-            "dead zone on |s| of the gain adaptation"
-        )
-        .param("DZ", 0.0, 100.0),
+        backbone_k!("PD backbone gain K"), backbone_lambda!(),
+        gain!(k_bar, "N/rad", NonNegative, "adaptation rate of the switching gain").param("KBAR", 0.0, 1e5).search(1e-2, 1e3),
+        gain!(dead_zone, "rad/s", NonNegative, "dead zone on |s| of the gain adaptation").param("DZ", 0.0, 100.0),
         gain!(k_min, "N", NonNegative, "smallest switching gain"),
-        gain!(k_max, "N", NonNegative, "largest switching gain")
-            .param("KMAX", 0.0, 1000.0)
-            .search(1e-2, 50.0),
-        gain!(
-            boundary_layer,
-            "rad/s",
-            NonNegative,
-            "boundary-layer width (0 = pure sgn)"
-        )
-        .param("BL", 0.0, 100.0)
-        .search(1e-3, 2.0),
+        gain!(k_max, "N", NonNegative, "largest switching gain").param("KMAX", 0.0, 1000.0).search(1e-2, 50.0),
+        gain!(boundary_layer, "rad/s", NonNegative, "boundary-layer width (0 = pure sgn)").param("BL", 0.0, 100.0).search(1e-3, 2.0),
     ])
     .checked(Self::check)
     .after_search(Self::keep_k0_in_bounds);
@@ -295,20 +273,11 @@ impl AxisLaw for AsmcLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::RefPoint;
     use crate::control::Tunable;
     use crate::control::pid::test_loop;
     use proptest::prelude::*;
 
-    fn input(e: f64, de: f64) -> AxisInput {
-        AxisInput {
-            e,
-            de,
-            reference: RefPoint::default(),
-            x: e,
-            elevation: 0.0,
-        }
-    }
+    use test_loop::axis_input as input;
 
     fn axis(phi: f64) -> AsmcAxisConfig {
         AsmcAxisConfig {
@@ -411,15 +380,9 @@ mod tests {
     #[test]
     fn closed_loop_nominal_steps_defaults() {
         let mut ctrl = AsmcConfig::default().build(AutopilotConfig::default());
-        let run = test_loop::nominal(ctrl.as_mut());
-        eprintln!("asmc (defaults): {run:?} gains {:?}", ctrl.weights());
-        assert_eq!(run.faults, 0);
-        assert!(run.max_abs < 10.0, "{run:?}");
+        let run = test_loop::nominal_bounded("asmc (defaults)", ctrl.as_mut());
         // Measured: ε −2.5e-3 rad (the dead-zone offset ε_b/λ), ψ 1e-7 rad.
-        assert!(
-            run.end_error[0].abs() < 5e-3 && run.end_error[1].abs() < 1e-3,
-            "{run:?}"
-        );
+        test_loop::assert_ends_within(&run, [5e-3, 1e-3]);
     }
 
     #[test]
@@ -446,14 +409,8 @@ mod tests {
             a.boundary_layer = 0.0;
         }
         let mut ctrl = cfg.build(AutopilotConfig::default());
-        let run = test_loop::nominal(ctrl.as_mut());
-        eprintln!("asmc (pure sign): {run:?} gains {:?}", ctrl.weights());
-        assert_eq!(run.faults, 0);
         // Bounded but chattering: ζ_c about 2.3 times the defaults'.
-        assert!(run.max_abs < 10.0, "{run:?}");
-        assert!(
-            run.end_error[0].abs() < 0.05 && run.end_error[1].abs() < 0.05,
-            "{run:?}"
-        );
+        let run = test_loop::nominal_bounded("asmc (pure sign)", ctrl.as_mut());
+        test_loop::assert_ends_within(&run, [0.05, 0.05]);
     }
 }

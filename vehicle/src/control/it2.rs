@@ -185,84 +185,28 @@ impl It2AxisConfig {
     /// for a type-2 configuration also the footprint shared by every set ([`FOU_SEARCH`]).
     /// (The scale of Q is left out: Γ, η̂ and Q₁₁ act on the adaptation only through their
     /// product, which `gamma_scale` already spans.)
+    #[rustfmt::skip]
     pub const SPEC: Spec<Self> = Spec::rows(&[
-        backbone_k!("PD backbone gain K (Table 2)"),
-        backbone_lambda!(),
-        gain!(
-            eta,
-            "",
-            Positive,
-            "eta-hat, scaling of B = [0, eta] (Table 2)"
-        )
-        .param("ETA", 0.01, 1000.0),
-        gain!(
-            gamma_scale,
-            "",
-            Positive,
-            "factor on the adaptation gains Gamma"
-        )
-        .param("GSCALE", 0.0001, 1000.0)
-        .search(1e-3, 1e3),
+        backbone_k!("PD backbone gain K (Table 2)"), backbone_lambda!(),
+        gain!(eta, "", Positive, "eta-hat, scaling of B = [0, eta] (Table 2)").param("ETA", 0.01, 1000.0),
+        gain!(gamma_scale, "", Positive, "factor on the adaptation gains Gamma").param("GSCALE", 0.0001, 1000.0).search(1e-3, 1e3),
         gain!(q[0], "", Positive, "Q11 of A^T P + P A = -Q"),
         gain!(q[1], "", Positive, "Q22 of A^T P + P A = -Q"),
-        GainSpec::new(
-            "q_ratio",
-            "",
-            Rule::Positive,
-            "Q22 / Q11, the shape of Q",
-            |a: &Self| Some(a.q[1] / a.q[0]),
-            |a, v| a.q[1] = a.q[0] * v,
-        )
-        .search(1e-3, 10.0),
-        gain!(kp, "1/s^2", Positive, "Kp of the error dynamics A (eq. 21)")
-            .param("KP", 0.001, 10000.0),
-        gain!(kd, "1/s", Positive, "Kd of the error dynamics A (eq. 21)")
-            .param("KD", 0.001, 1000.0),
-        gain!(
-            weight_limit,
-            "N",
-            Positive,
-            "bound on every fuzzy weight |W|"
-        )
-        .param("WLIM", 0.01, 1000.0),
-        gain!(
-            fou,
-            "",
-            Fraction,
-            "footprint of uncertainty of the fuzzy sets"
-        )
-        .param("FOU", 0.0, 0.99),
-        GainSpec::new(
-            "error_scale",
-            "",
-            Rule::Positive,
-            "error centres / Section 4.1's",
+        GainSpec::new("q_ratio", "", Rule::Positive, "Q22 / Q11, the shape of Q",
+            |a: &Self| Some(a.q[1] / a.q[0]), |a, v| a.q[1] = a.q[0] * v).search(1e-3, 10.0),
+        gain!(kp, "1/s^2", Positive, "Kp of the error dynamics A (eq. 21)").param("KP", 0.001, 10000.0),
+        gain!(kd, "1/s", Positive, "Kd of the error dynamics A (eq. 21)").param("KD", 0.001, 1000.0),
+        gain!(weight_limit, "N", Positive, "bound on every fuzzy weight |W|").param("WLIM", 0.01, 1000.0),
+        gain!(fou, "", Fraction, "footprint of uncertainty of the fuzzy sets").param("FOU", 0.0, 0.99),
+        GainSpec::new("error_scale", "", Rule::Positive, "error centres / Section 4.1's",
             |a: &Self| Some(a.error_centres[4] / PAPER_ERROR_CENTRES[4]),
-            |a, v| a.error_centres = PAPER_ERROR_CENTRES.map(|c| c * v),
-        )
-        .search(0.1, 100.0),
-        GainSpec::new(
-            "error_lambda",
-            "1/s",
-            Rule::Positive,
-            "lambda_A of the error dynamics (with free_error_dynamics)",
+            |a, v| a.error_centres = PAPER_ERROR_CENTRES.map(|c| c * v)).search(0.1, 100.0),
+        GainSpec::new("error_lambda", "1/s", Rule::Positive, "lambda_A of A (with free_error_dynamics)",
             |a: &Self| a.free_error_dynamics.then(|| a.kp.sqrt()),
-            |a, v| (a.kp, a.kd) = (v * v, 2.0 * v),
-        )
-        .search(0.1, 50.0),
-        GainSpec::new(
-            "gravity_gamma",
-            "",
-            Rule::Positive,
-            "adaptation gain of the gravity term (with gravity)",
+            |a, v| (a.kp, a.kd) = (v * v, 2.0 * v)).search(0.1, 50.0),
+        GainSpec::new("gravity_gamma", "", Rule::Positive, "gamma_g of the gravity term (with gravity)",
             |a: &Self| a.gravity.map(|g| g.gamma),
-            |a, v| {
-                if let Some(g) = a.gravity.as_mut() {
-                    g.gamma = v;
-                }
-            },
-        )
-        .search(1e-3, 1e3),
+            |a, v| if let Some(g) = a.gravity.as_mut() { g.gamma = v }).search(1e-3, 1e3),
     ])
     .checked(Self::check)
     .after_search(Self::tie_error_dynamics);

@@ -105,6 +105,7 @@ impl LqrConfig {
     /// weights and R[1] (u2), log-scale, each over eight decades around Bryson's default
     /// (10⁻⁴ to 10⁴ times it); R[0] stays fixed because scaling Q and R together leaves K
     /// unchanged. The model and the Riccati solution are checked after the rows.
+    #[rustfmt::skip]
     pub const SPEC: Spec<Self> = Spec::rows(&[
         q_row!(0, "E", "eps", "elevation"),
         q_row!(1, "P", "theta", "pitch"),
@@ -114,29 +115,10 @@ impl LqrConfig {
         q_row!(5, "DT", "psi_rate", "travel rate"),
         q_row!(6, "IE", "int_eps", "elevation error integral"),
         q_row!(7, "IT", "int_psi", "travel error integral"),
-        gain!(r[0], "1/N^2", Positive, "R weight on the collective thrust")
-            .param("R_U1", 1e-6, 1e6),
-        gain!(
-            r[1],
-            "1/N^2",
-            Positive,
-            "R weight on the differential thrust"
-        )
-        .param("R_U2", 1e-6, 1e6)
-        .search_as("r.u2", DEFAULT_R[1] * 1e-4, DEFAULT_R[1] * 1e4),
-        gain!(
-            period,
-            "s",
-            Positive,
-            "control period the gains are designed for"
-        ),
-        gain!(
-            integral_limit,
-            "rad.s",
-            Positive,
-            "bound on each integral state"
-        )
-        .param("ILIM", 1e-4, 100.0),
+        gain!(r[0], "1/N^2", Positive, "R weight on the collective thrust").param("R_U1", 1e-6, 1e6),
+        gain!(r[1], "1/N^2", Positive, "R weight on the differential thrust").param("R_U2", 1e-6, 1e6).search_as("r.u2", DEFAULT_R[1] * 1e-4, DEFAULT_R[1] * 1e4),
+        gain!(period, "s", Positive, "control period the gains are designed for"),
+        gain!(integral_limit, "rad.s", Positive, "bound on each integral state").param("ILIM", 1e-4, 100.0),
     ])
     .checked(Self::check);
 
@@ -634,13 +616,7 @@ mod tests {
     #[test]
     fn closed_loop_nominal_steps() {
         let mut ctrl = LqrConfig::default().build(AutopilotConfig::default());
-        let run = test_loop::nominal(ctrl.as_mut());
-        eprintln!("lqr: {run:?}");
-        assert_eq!(run.faults, 0);
-        assert!(run.max_abs < 10.0, "{run:?}");
-        assert!(
-            run.end_error[0].abs() < 0.01 && run.end_error[1].abs() < 0.01,
-            "{run:?}"
-        );
+        let run = test_loop::nominal_bounded("lqr", ctrl.as_mut());
+        test_loop::assert_ends_within(&run, [0.01, 0.01]);
     }
 }

@@ -34,14 +34,11 @@ impl PidAxisConfig {
     /// The spec rows (control::spec): PARAM `PID_<axis>_<suffix>`, the tuner's
     /// K ∈ [0.1, 200] N·s/rad and λ ∈ [0.1, 50] 1/s (the `it2` ranges, so that the backbone
     /// is searched alike) and K_i ∈ [10⁻³, 10³] N/(rad·s), all log-scale.
+    #[rustfmt::skip]
     pub const SPEC: Spec<Self> = Spec::rows(&[
-        backbone_k!("PD backbone gain K on s = de + lambda e"),
-        backbone_lambda!(),
-        gain!(ki, "N/(rad.s)", NonNegative, "integral gain Ki (0 = off)")
-            .param("KI", 0.0, 10000.0)
-            .search(1e-3, 1e3),
-        gain!(integral_limit, "N", Positive, "bound on the integral term")
-            .param("ILIM", 0.001, 100.0),
+        backbone_k!("PD backbone gain K on s = de + lambda e"), backbone_lambda!(),
+        gain!(ki, "N/(rad.s)", NonNegative, "integral gain Ki (0 = off)").param("KI", 0.0, 10000.0).search(1e-3, 1e3),
+        gain!(integral_limit, "N", Positive, "bound on the integral term").param("ILIM", 0.001, 100.0),
     ]);
 }
 
@@ -312,22 +309,39 @@ pub(crate) mod test_loop {
     pub fn nominal(ctrl: &mut dyn Controller) -> Run {
         run_steps(ctrl, &HeliParams::default(), 0.3, 1.0, 10.0)
     }
+
+    /// [`nominal`], printed as `label` with the adapted weights, which must stay fault-free
+    /// and bounded (every state below 10).
+    pub fn nominal_bounded(label: &str, ctrl: &mut dyn Controller) -> Run {
+        let run = nominal(ctrl);
+        eprintln!("{label}: {run:?} weights {:?}", ctrl.weights());
+        assert_eq!(run.faults, 0, "{label}");
+        assert!(run.max_abs < 10.0, "{label}: {run:?}");
+        run
+    }
+
+    /// The run ends with |ε − ε*| < `limits[0]` and |ψ − ψ*| < `limits[1]` (rad).
+    pub fn assert_ends_within(run: &Run, limits: [f64; 2]) {
+        let [e, t] = run.end_error;
+        assert!(e.abs() < limits[0] && t.abs() < limits[1], "{run:?}");
+    }
+
+    /// An axis input of error `e` and rate `de`, the angle `x` = e, everything else 0.
+    pub fn axis_input(e: f64, de: f64) -> crate::control::AxisInput {
+        crate::control::AxisInput {
+            e,
+            de,
+            x: e,
+            ..Default::default()
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::RefPoint;
 
-    fn input(e: f64, de: f64) -> AxisInput {
-        AxisInput {
-            e,
-            de,
-            reference: RefPoint::default(),
-            x: e,
-            elevation: 0.0,
-        }
-    }
+    use test_loop::axis_input as input;
 
     #[test]
     fn law_matches_hand_computation() {
@@ -396,14 +410,8 @@ mod tests {
     #[test]
     fn closed_loop_nominal_steps() {
         let mut ctrl = PidConfig::default().build(AutopilotConfig::default());
-        let run = test_loop::nominal(ctrl.as_mut());
-        eprintln!("pid: {run:?}");
-        assert_eq!(run.faults, 0);
-        assert!(run.max_abs < 10.0, "{run:?}");
+        let run = test_loop::nominal_bounded("pid", ctrl.as_mut());
         // Measured: ε −4.5e-7 rad, ψ 2.0e-3 rad (the travel integral's slow tail).
-        assert!(
-            run.end_error[0].abs() < 1e-3 && run.end_error[1].abs() < 5e-3,
-            "{run:?}"
-        );
+        test_loop::assert_ends_within(&run, [1e-3, 5e-3]);
     }
 }

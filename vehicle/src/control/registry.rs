@@ -135,29 +135,18 @@ pub fn build(kind: ControllerKind, gains: &Gains) -> Result<Box<dyn Controller>,
         message,
     };
     let ap = gains.autopilot;
+    let checked = |valid: Result<(), String>, build: &dyn Fn() -> Box<dyn Controller>| {
+        valid.map(|()| build()).map_err(invalid)
+    };
     match kind {
         ControllerKind::It2 => gains.it2.build(kind, ap).map_err(invalid),
         ControllerKind::T1 => gains.t1.type1().build(kind, ap).map_err(invalid),
-        ControllerKind::Pid => gains
-            .pid
-            .validate()
-            .map(|()| gains.pid.build(ap))
-            .map_err(invalid),
-        ControllerKind::Adaptive => gains
-            .adaptive
-            .validate()
-            .map(|()| gains.adaptive.build(ap))
-            .map_err(invalid),
-        ControllerKind::Asmc => gains
-            .asmc
-            .validate()
-            .map(|()| gains.asmc.build(ap))
-            .map_err(invalid),
-        ControllerKind::Lqr => gains
-            .lqr
-            .validate()
-            .map(|()| gains.lqr.build(ap))
-            .map_err(invalid),
+        ControllerKind::Pid => checked(gains.pid.validate(), &|| gains.pid.build(ap)),
+        ControllerKind::Adaptive => {
+            checked(gains.adaptive.validate(), &|| gains.adaptive.build(ap))
+        }
+        ControllerKind::Asmc => checked(gains.asmc.validate(), &|| gains.asmc.build(ap)),
+        ControllerKind::Lqr => checked(gains.lqr.validate(), &|| gains.lqr.build(ap)),
     }
 }
 

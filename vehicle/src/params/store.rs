@@ -384,34 +384,24 @@ mod tests {
     }
 
     #[test]
-    fn tuned_gains_are_in_their_ranges() {
-        for profile in ["paper", "rig"] {
-            let s = ParamStore::new(Gains::tuned(profile).expect("checked-in gains"));
+    fn default_and_tuned_gains_are_in_their_ranges() {
+        let tuned = |p: &str| Gains::tuned(p).expect("checked-in gains");
+        for (what, gains) in [
+            ("defaults", Gains::default()),
+            ("paper", tuned("paper")),
+            ("rig", tuned("rig")),
+        ] {
+            let s = ParamStore::new(gains);
             for (i, p) in PARAMS.iter().enumerate() {
                 let v = s.value(i).unwrap();
                 assert!(
                     v >= p.min && v <= p.max,
-                    "{profile}: {} = {v} outside {}..{}",
+                    "{what}: {} = {v} outside {}..{}",
                     p.name,
                     p.min,
                     p.max
                 );
             }
-        }
-    }
-
-    #[test]
-    fn gain_defaults_are_in_their_ranges() {
-        let s = ParamStore::default();
-        for (i, p) in PARAMS.iter().enumerate() {
-            let v = s.value(i).unwrap();
-            assert!(
-                v >= p.min && v <= p.max,
-                "{} default {v} outside {}..{}",
-                p.name,
-                p.min,
-                p.max
-            );
         }
     }
 
