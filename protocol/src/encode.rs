@@ -41,11 +41,28 @@ pub fn encode_v2_frame(
     extra_crc: u8,
     sign: Option<SignWith<'_>>,
 ) -> Vec<u8> {
+    let mut frame = Vec::with_capacity(V2_HEADER_LEN + payload.len() + CRC_LEN + SIGNATURE_LEN);
+    let ids = (system_id, component_id, sequence);
+    append_v2_frame(&mut frame, ids, msg_id, payload, extra_crc, sign);
+    frame
+}
+
+/// [`encode_v2_frame`] appended to `out` (the link reuses one buffer for every frame);
+/// `ids` are the system id, component id and sequence number.
+pub fn append_v2_frame(
+    out: &mut Vec<u8>,
+    ids: (u8, u8, u8),
+    msg_id: u32,
+    payload: &[u8],
+    extra_crc: u8,
+    sign: Option<SignWith<'_>>,
+) {
+    let (system_id, component_id, sequence) = ids;
     let payload = &payload[..payload.len().min(255)];
     let id = msg_id.to_le_bytes();
     let flags = if sign.is_some() { IFLAG_SIGNED } else { 0 };
-    let mut frame = Vec::with_capacity(V2_HEADER_LEN + payload.len() + CRC_LEN + SIGNATURE_LEN);
-    frame.extend_from_slice(&[
+    let start = out.len();
+    out.extend_from_slice(&[
         STX_V2,
         payload.len() as u8,
         flags,
@@ -57,18 +74,17 @@ pub fn encode_v2_frame(
         id[1],
         id[2],
     ]);
-    frame.extend_from_slice(payload);
-    let crc = calculate_crc(&frame[1..], extra_crc);
-    frame.extend_from_slice(&crc.to_le_bytes());
+    out.extend_from_slice(payload);
+    let crc = calculate_crc(&out[start + 1..], extra_crc);
+    out.extend_from_slice(&crc.to_le_bytes());
     if let Some(sign) = sign {
-        frame.push(sign.link_id);
-        frame.extend_from_slice(&sign.timestamp.to_le_bytes()[..6]);
-        frame.extend_from_slice(&[0; 6]);
-        let value = sign.key.signature_of(&frame).unwrap_or([0; 6]);
-        let n = frame.len();
-        frame[n - 6..].copy_from_slice(&value);
+        out.push(sign.link_id);
+        out.extend_from_slice(&sign.timestamp.to_le_bytes()[..6]);
+        out.extend_from_slice(&[0; 6]);
+        let value = sign.key.signature_of(&out[start..]).unwrap_or([0; 6]);
+        let n = out.len();
+        out[n - 6..].copy_from_slice(&value);
     }
-    frame
 }
 
 /// Serializes [`Outbound`]s with the vehicle's ids.
@@ -120,6 +136,20 @@ impl Encoder {
         sequence: u8,
         unix_time_us: u64,
     ) -> Result<Vec<u8>, EncodeError> {
+        let mut frame = Vec::with_capacity(V2_HEADER_LEN + 64 + CRC_LEN + SIGNATURE_LEN);
+        self.encode_into(out, sequence, unix_time_us, &mut frame)?;
+        Ok(frame)
+    }
+
+    /// [`Encoder::encode`] appended to `frame` (nothing is allocated once it has grown);
+    /// on error nothing is appended.
+    pub fn encode_into(
+        &mut self,
+        out: &Outbound,
+        sequence: u8,
+        unix_time_us: u64,
+        frame: &mut Vec<u8>,
+    ) -> Result<(), EncodeError> {
         let mut buf = [0u8; 255];
         let (msg_id, len, extra_crc) = match out {
             Outbound::Message(m) => {
@@ -168,14 +198,8 @@ impl Encoder {
             }
             None => None,
         };
-        Ok(encode_v2_frame(
-            self.system_id,
-            self.component_id,
-            sequence,
-            msg_id,
-            &buf[..len],
-            extra_crc,
-            sign,
-        ))
+        let ids = (self.system_id, self.component_id, sequence);
+        append_v2_frame(frame, ids, msg_id, &buf[..len], extra_crc, sign);
+        Ok(())
     }
 }

@@ -23,7 +23,6 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use mavlink::MAVLinkV2MessageRaw;
 use mavlink::MessageData;
 
 use crate::dialect::{HEARTBEAT_DATA, RADIO_STATUS_DATA};
@@ -136,18 +135,27 @@ impl SigningKey {
     }
 
     /// The 6-byte signature of a signed MAVLink 2 frame whose link id and timestamp are already
-    /// in place (the last 6 bytes, the signature itself, are not read).
+    /// in place (the last 6 bytes, the signature itself, are not read): the first 6 bytes of
+    /// SHA-256(key ‖ the frame up to its signature), as the mavlink crate computes it, hashed
+    /// straight from `frame` (no copy into a frame buffer first).
     pub fn signature_of(&self, frame: &[u8]) -> Option<[u8; 6]> {
-        let mut raw = MAVLinkV2MessageRaw::new();
-        if frame.len() < SIGNATURE_LEN || frame.len() > raw.as_slice().len() {
+        use sha2::{Digest, Sha256};
+        if frame.len() < SIGNATURE_LEN || frame.len() > MAX_SIGNED_FRAME {
             return None;
         }
-        raw.as_mut_slice()[..frame.len()].copy_from_slice(frame);
+        let mut hasher = Sha256::new();
+        hasher.update(self.0);
+        hasher.update(&frame[..frame.len() - 6]);
+        let digest = hasher.finalize();
         let mut value = [0u8; 6];
-        raw.calculate_signature(&self.0, &mut value);
+        value.copy_from_slice(&digest[..6]);
         Some(value)
     }
 }
+
+/// The longest signed MAVLink 2 frame: header, 255 payload bytes, CRC, signature.
+const MAX_SIGNED_FRAME: usize =
+    crate::frame::V2_HEADER_LEN + 255 + crate::frame::CRC_LEN + SIGNATURE_LEN;
 
 /// Why a signed frame was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]

@@ -25,7 +25,7 @@ use heli_protocol::dialect::{
     SET_ATTITUDE_TARGET_DATA,
 };
 use heli_protocol::{Encoder, Outbound, SigningKey};
-use heli_vehicle::link::core::{Admitted, LinkCore};
+use heli_vehicle::link::core::{Admitted, LinkCore, PlanBuf};
 use heli_vehicle::link::{Destination, Endpoint, LinkConfig};
 
 /// Wall clock handed to the link (µs since the Unix epoch); signed frames are stamped near it.
@@ -219,29 +219,56 @@ fn bench(c: &mut Criterion) {
             BatchSize::SmallInput,
         );
     });
+    g.bench_function("receive_signed_5_frames_logging", |b| {
+        b.iter_batched_ref(
+            || LinkCore::new(&logging(config(key.clone()))),
+            |core| receive_all(core, &signed, now),
+            BatchSize::SmallInput,
+        );
+    });
 
     let out = outbound_messages();
     g.throughput(Throughput::Elements(out.len() as u64));
     for (name, cfg) in [
         ("send_unsigned_2_frames", config(None)),
-        ("send_signed_2_frames", config(key)),
+        ("send_signed_2_frames", config(key.clone())),
         ("send_unsigned_2_frames_logging", logging(config(None))),
+        ("send_signed_2_frames_logging", logging(config(key.clone()))),
     ] {
         let mut core = LinkCore::new(&cfg);
         let mut t = UNIX_US;
+        // One reused plan, as the link's driver sends.
+        let mut plan = PlanBuf::default();
         g.bench_function(name, |b| {
             b.iter(|| {
                 t += 10;
                 out.iter()
                     .map(|o| {
-                        core.plan_send(Destination::All, black_box(o), t)
-                            .datagrams
-                            .len()
+                        core.plan_send_into(Destination::All, black_box(o), t, &mut plan);
+                        plan.datagrams().len() + plan.tlog().map_or(0, <[u8]>::len)
                     })
                     .sum::<usize>()
             });
         });
     }
+    // The floor of a signed send: the signature alone (SHA-256 of key and frame), on the
+    // frames the signed send produces.
+    let signed_out: Vec<Vec<u8>> = {
+        let mut core = LinkCore::new(&config(Some(SigningKey::from_bytes(KEY))));
+        out.iter()
+            .flat_map(|o| core.plan_send(Destination::All, o, UNIX_US).datagrams)
+            .map(|d| d.bytes)
+            .collect()
+    };
+    let signer = SigningKey::from_bytes(KEY);
+    g.bench_function("signature_only_2_frames", |b| {
+        b.iter(|| {
+            signed_out
+                .iter()
+                .filter_map(|f| signer.signature_of(black_box(f)))
+                .count()
+        });
+    });
     g.finish();
 }
 

@@ -14,10 +14,10 @@ use std::time::Instant;
 use crate::enum_repair::repair_enum;
 use crate::mavlink::Message;
 use crate::signing::{Admission, DropReason, Verifier, admit_allowing, signing_timestamp};
-use crate::tlog::never_log;
+use crate::tlog::{append_tlog_record, never_log};
 use crate::{
     DecodeError, Encoder, Frame, Outbound, SigningKey, parse_datagram, raw_command_id,
-    raw_mission_item, tlog_record,
+    raw_mission_item,
 };
 
 use super::peers::{PeerId, PeerTable};
@@ -33,9 +33,11 @@ use crate::endpoint::Endpoint;
 pub struct Admitted {
     /// Messages for the state machine, in arrival order.
     pub inbound: Vec<Inbound>,
-    /// `.tlog` records of every admitted frame (except SETUP_SIGNING, which holds the key);
-    /// empty when the config has no log.
-    pub tlog: Vec<Vec<u8>>,
+    /// `.tlog` records of every admitted frame (except SETUP_SIGNING, which holds the key),
+    /// back to back, as they go into the file; empty when the config has no log.
+    pub tlog: Vec<u8>,
+    /// How many records `tlog` holds.
+    pub tlog_records: u64,
 }
 
 impl Admitted {
@@ -43,6 +45,7 @@ impl Admitted {
     pub fn clear(&mut self) {
         self.inbound.clear();
         self.tlog.clear();
+        self.tlog_records = 0;
     }
 }
 
@@ -64,6 +67,52 @@ pub struct Planned {
     pub datagrams: Vec<Datagram>,
     /// The `.tlog` record (once per send, however many destinations), if anything is sent.
     pub tlog: Option<Vec<u8>>,
+}
+
+/// What one send produces, in buffers reused from send to send ([`LinkCore::plan_send_into`];
+/// [`Planned`] is the same as owned values).
+#[derive(Debug, Default)]
+pub struct PlanBuf {
+    /// Every destination's frame, back to back.
+    bytes: Vec<u8>,
+    /// Endpoint, address and the frame's range in `bytes`, one per destination.
+    sends: Vec<(usize, SocketAddr, std::ops::Range<usize>)>,
+    /// The `.tlog` record; empty when there is none.
+    tlog: Vec<u8>,
+}
+
+/// One datagram of a [`PlanBuf`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DatagramRef<'a> {
+    /// Endpoint (socket) index.
+    pub endpoint: usize,
+    /// Destination address.
+    pub addr: SocketAddr,
+    /// The frame.
+    pub bytes: &'a [u8],
+}
+
+impl PlanBuf {
+    /// Empty it, keeping its buffers.
+    pub fn clear(&mut self) {
+        self.bytes.clear();
+        self.sends.clear();
+        self.tlog.clear();
+    }
+
+    /// One datagram per destination, in order.
+    pub fn datagrams(&self) -> impl ExactSizeIterator<Item = DatagramRef<'_>> {
+        self.sends.iter().map(|(endpoint, addr, r)| DatagramRef {
+            endpoint: *endpoint,
+            addr: *addr,
+            bytes: &self.bytes[r.clone()],
+        })
+    }
+
+    /// The `.tlog` record, if one was built.
+    pub fn tlog(&self) -> Option<&[u8]> {
+        (!self.tlog.is_empty()).then_some(&self.tlog[..])
+    }
 }
 
 /// Whether a message with target fields is for us: target system 0 or ours, and where there is
@@ -288,7 +337,8 @@ impl LinkCore {
         };
         // Recorded before the peer table decides, so frames of refused peers are in the log too.
         if self.logging && !never_log(frame.msg_id) {
-            out.tlog.push(tlog_record(unix_time_us, &frame.raw));
+            append_tlog_record(&mut out.tlog, unix_time_us, &frame.raw);
+            out.tlog_records += 1;
         }
         let peer = match self.udpout.get(endpoint) {
             Some(true) => match self.peers.target_of(endpoint) {
@@ -372,6 +422,31 @@ impl LinkCore {
     /// Plan sending `out` to `dest`: one MAVLink 2 frame per allowed destination, each with
     /// that destination's next sequence number.
     pub fn plan_send(&mut self, dest: Destination, out: &Outbound, unix_time_us: u64) -> Planned {
+        let mut buf = PlanBuf::default();
+        self.plan_send_into(dest, out, unix_time_us, &mut buf);
+        Planned {
+            datagrams: buf
+                .datagrams()
+                .map(|d| Datagram {
+                    endpoint: d.endpoint,
+                    addr: d.addr,
+                    bytes: d.bytes.to_vec(),
+                })
+                .collect(),
+            tlog: buf.tlog().map(<[u8]>::to_vec),
+        }
+    }
+
+    /// [`LinkCore::plan_send`] into `planned`'s reused buffers (cleared first), as the driver
+    /// sends: nothing is allocated once they have grown.
+    pub fn plan_send_into(
+        &mut self,
+        dest: Destination,
+        out: &Outbound,
+        unix_time_us: u64,
+        planned: &mut PlanBuf,
+    ) {
+        planned.clear();
         let signing = self.key.is_some();
         // One id list reused across sends (telemetry goes out every tick).
         let mut ids = std::mem::take(&mut self.send_ids);
@@ -393,13 +468,11 @@ impl LinkCore {
         if ids.is_empty() && matches!(dest, Destination::Peer(_)) {
             self.stats.dropped_no_peer += 1;
         }
-        let planned = self.plan_to(&ids, out, unix_time_us);
+        self.plan_to(&ids, out, unix_time_us, planned);
         self.send_ids = ids;
-        planned
     }
 
-    fn plan_to(&mut self, ids: &[PeerId], out: &Outbound, unix_time_us: u64) -> Planned {
-        let mut planned = Planned::default();
+    fn plan_to(&mut self, ids: &[PeerId], out: &Outbound, unix_time_us: u64, p: &mut PlanBuf) {
         for &id in ids {
             let (Some(peer), Some(seq)) = (self.peers.get(id).copied(), self.peers.next_seq(id))
             else {
@@ -408,25 +481,23 @@ impl LinkCore {
             let Some(encoder) = self.encoders.get_mut(peer.endpoint) else {
                 continue;
             };
-            match encoder.encode(out, seq, unix_time_us) {
-                Ok(bytes) => {
-                    if self.logging && planned.tlog.is_none() && !never_log(out.message_id()) {
-                        planned.tlog = Some(tlog_record(unix_time_us, &bytes));
+            let start = p.bytes.len();
+            match encoder.encode_into(out, seq, unix_time_us, &mut p.bytes) {
+                Ok(()) => {
+                    let frame = start..p.bytes.len();
+                    if self.logging && p.tlog.is_empty() && !never_log(out.message_id()) {
+                        append_tlog_record(&mut p.tlog, unix_time_us, &p.bytes[frame.clone()]);
                     }
-                    planned.datagrams.push(Datagram {
-                        endpoint: peer.endpoint,
-                        addr: peer.addr,
-                        bytes,
-                    });
+                    p.sends.push((peer.endpoint, peer.addr, frame));
                 }
                 Err(e) => {
                     tracing::warn!("not sent: {e}");
                     self.stats.encode_errors += 1;
-                    return Planned::default();
+                    p.clear();
+                    return;
                 }
             }
         }
-        planned
     }
 
     /// Count a datagram as sent (or failed) once the driver has tried.

@@ -19,7 +19,7 @@ use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
-use super::core::{Admitted, LinkCore};
+use super::core::{Admitted, LinkCore, PlanBuf};
 use super::overflow;
 use super::tlog_file::TlogFile;
 use super::{Destination, Inbound, LinkConfig, LinkStats, PeerId, Refused};
@@ -68,6 +68,8 @@ pub struct Link {
     tlog: Option<TlogFile>,
     /// Reused for every datagram (its buffers keep their capacity).
     scratch: Admitted,
+    /// Reused for every send.
+    planned: PlanBuf,
     /// Each socket's latest kernel drop counter (datagrams its full receive buffer lost).
     kernel_drops: Vec<u32>,
 }
@@ -155,6 +157,7 @@ impl Link {
             tlog,
             kernel_drops: vec![0; cfg.endpoints.len()],
             scratch: Admitted::default(),
+            planned: PlanBuf::default(),
         })
     }
 
@@ -174,9 +177,7 @@ impl Link {
         self.core
             .receive_into(d.endpoint, d.from, &d.bytes, now, unix_time_us(), r);
         if let Some(t) = &mut self.tlog {
-            for rec in &r.tlog {
-                t.write(rec);
-            }
+            t.write_records(&r.tlog, r.tlog_records);
         }
         self.pending.extend(r.inbound.drain(..));
         r.clear();
@@ -239,12 +240,15 @@ impl Link {
     /// Send `out` as MAVLink 2 (signed when a key is set) to `dest`.
     pub async fn send(&mut self, dest: Destination, out: &Outbound) {
         self.core.expire(now());
-        let planned = self.core.plan_send(dest, out, unix_time_us());
-        if let (Some(t), Some(rec)) = (&mut self.tlog, &planned.tlog) {
-            t.write(rec);
+        // Taken for the awaits below (a dropped send only loses the buffers' capacity).
+        let mut planned = std::mem::take(&mut self.planned);
+        self.core
+            .plan_send_into(dest, out, unix_time_us(), &mut planned);
+        if let (Some(t), Some(rec)) = (&mut self.tlog, planned.tlog()) {
+            t.write_records(rec, 1);
         }
-        for d in planned.datagrams {
-            let ok = match self.sockets[d.endpoint].send_to(&d.bytes, d.addr).await {
+        for d in planned.datagrams() {
+            let ok = match self.sockets[d.endpoint].send_to(d.bytes, d.addr).await {
                 Ok(_) => true,
                 Err(e) => {
                     tracing::debug!("link: send to {} failed: {e}", d.addr);
@@ -253,6 +257,7 @@ impl Link {
             };
             self.core.sent(ok);
         }
+        self.planned = planned;
     }
 
     /// Counters so far (the core's, plus the log file's failures).

@@ -284,10 +284,10 @@ fn received_frames_are_logged_without_signature() {
     let mut core = LinkCore::new(&config(Some(key())));
     let signed = gcs_frame(&heartbeat(), Some(key()), 0);
     let r = core.on_datagram(0, addr(5000), &signed, Instant::now(), 77);
-    assert_eq!(r.tlog.len(), 1);
-    assert_eq!(&r.tlog[0][..8], &77u64.to_be_bytes());
-    assert_eq!(r.tlog[0].len(), 8 + signed.len() - 13);
-    let [Ok(f)] = &parse_datagram(&r.tlog[0][8..])[..] else {
+    assert_eq!(r.tlog_records, 1);
+    assert_eq!(&r.tlog[..8], &77u64.to_be_bytes());
+    assert_eq!(r.tlog.len(), 8 + signed.len() - 13);
+    let [Ok(f)] = &parse_datagram(&r.tlog[8..])[..] else {
         panic!()
     };
     assert!(!f.signed && f.message.is_ok());
@@ -484,7 +484,7 @@ fn frames_of_refused_peers_are_still_logged() {
     );
     assert!(r.inbound.is_empty(), "the table is full of active peers");
     assert_eq!(core.stats().refused_peers, 1);
-    assert_eq!(r.tlog.len(), 1, "but the frame is in the log");
+    assert_eq!(r.tlog_records, 1, "but the frame is in the log");
 }
 
 fn ground_station(signing: Option<SigningKey>) -> LinkCore {

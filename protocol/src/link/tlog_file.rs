@@ -30,12 +30,16 @@ impl TlogFile {
         })
     }
 
-    pub(crate) fn write(&mut self, record: &[u8]) {
+    /// Append `count` records, `bytes` holding them back to back.
+    pub(crate) fn write_records(&mut self, bytes: &[u8], count: u64) {
         let Some(out) = &mut self.out else {
             return;
         };
-        match out.write_all(record) {
-            Ok(()) => self.records += 1,
+        if count == 0 {
+            return;
+        }
+        match out.write_all(bytes) {
+            Ok(()) => self.records += count,
             Err(e) => {
                 tracing::error!(
                     "tlog {}: write failed, logging stops: {e}",

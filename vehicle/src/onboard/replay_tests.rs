@@ -195,7 +195,7 @@ impl Rig {
                 .link
                 .on_datagram(0, gcs_addr(), f, now, EPOCH_US + k * TICK_US);
             inbound.extend(r.inbound);
-            tlog.extend(r.tlog.concat());
+            tlog.extend(r.tlog);
         }
         (inbound, tlog)
     }
