@@ -44,7 +44,10 @@ pub fn markdown(store: &ParamStore) -> String {
     let mut s = String::from(
         "# Vehicle parameters\n\n\
          Generated from the parameter table in `vehicle/src/params/table.rs` by\n\
-         `heli-vehicle params --markdown > docs/parameters.md` (a test checks it is current).\n\n\
+         `heli-vehicle params --markdown > docs/parameters.md` (a test checks it is current).\n\
+         The controllers' gains come from their spec rows (`vehicle/src/control/spec.rs`, the\n\
+         rows next to each gain struct); a row also gives the rule the law checks (> 0, >= 0,\n\
+         [0, 1)) and the narrower range the tuner searches (docs/control.md §8).\n\n\
          Every parameter travels as MAV_PARAM_TYPE_REAL32 in PARAM_VALUE / PARAM_SET, in the\n\
          order below (the index). A set that is not finite, is outside the range, is not a\n\
          whole number where one is needed, or that the controllers refuse is answered with\n\

@@ -2,7 +2,9 @@
 //! default and meaning, and where it lands (a field of [`Gains`] or a vehicle [`Setting`]).
 //!
 //! This one table feeds the MAVLink parameter protocol, the `--params` file and
-//! `docs/parameters.md`. Its order is the PARAM_VALUE index order and never depends on
+//! `docs/parameters.md`. The controllers' gain rows are not written here: they come from each
+//! controller's spec rows ([`crate::control::spec`]: PARAM name suffix, range, unit, doc),
+//! which also give its validation and the tuner's ranges. Its order is the PARAM_VALUE index order and never depends on
 //! runtime state, so the set a ground station synced stays the same for the whole run.
 //!
 //! [`Gains`]: crate::control::registry::Gains
