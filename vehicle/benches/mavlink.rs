@@ -3,8 +3,10 @@
 //! PARAM_SET, unsigned and signed) through the link's own receive path
 //! (`LinkCore::receive_into` with one reused `Admitted`, as the driver calls it: framing,
 //! signing rule, peer table, addressing, decode), and the outbound telemetry (ATTITUDE,
-//! HEARTBEAT) through `LinkCore::plan_send` (encode, sign) — no sockets, so this is the CPU cost
-//! per frame. The `_logging` variants have a `.tlog` open, so the core also builds the records.
+//! HEARTBEAT) through `LinkCore::plan_send_into` with one reused `PlanBuf` (encode, sign), as
+//! the driver sends — no sockets, so this is the CPU cost per frame. The `_logging` variants
+//! have a `.tlog` open, so the core also builds the records; `signature_only` is the SHA-256
+//! floor of a signed send.
 //!
 //! The same bytes are written to `target/mavlink-bench-frames.txt` (hex, one frame a line) so
 //! `scripts/bench-pymavlink.py` times pymavlink's `parse_buffer` / `pack` on exactly them.
