@@ -86,6 +86,10 @@ def run_client(port, scenario, workdir):
             out, _ = proc.communicate(timeout=10)
             pytest.fail(f"MAVSDK client did not finish within {CLIENT_TIMEOUT_S} s: "
                         f"{out.decode(errors='replace')[-2000:]}")
+        finally:
+            if proc.poll() is None:  # whatever went wrong here, the child does not outlive it
+                proc.kill()
+                proc.wait(timeout=10)
     lines = [json.loads(line) for line in out.decode().splitlines() if line.startswith("{")]
     steps = {s["step"]: s for s in lines}
     log = err_path.read_text(errors="replace")[-3000:]
