@@ -155,7 +155,7 @@ def scenario_modes(system, tel):
     call("mission_start_command", lambda: command_long(direct, system.get_system_id(),
                                                        MAV_CMD_MISSION_START, 0, 0))
     time.sleep(1.0)
-    # Jump to the last item (DO_SET_MISSION_CURRENT); MISSION_CURRENT reports it.
+    # Jump to the last item (MAVSDK sends MISSION_SET_CURRENT); MISSION_CURRENT reports it.
     call("mission_set_current", lambda: str(raw.set_current_mission_item(2)))
     emit("mission_progress", wait_for(lambda: progress and progress[-1] == (2, 3), 3.0),
          value=progress[-4:])
