@@ -5,9 +5,11 @@
 //! valid `RUST_LOG` (full `EnvFilter` syntax, e.g. `heli_vehicle::link=debug`); else the
 //! binary's default. An invalid `RUST_LOG` is reported once on stderr and ignored, so a typo
 //! cannot silence the diagnostics of a flight. stdout stays free for the programs' output
-//! (CSV, JSON lines, the terminal view).
+//! (CSV, JSON lines, the terminal view). [`exit_code`] is the binaries' one way to end:
+//! the error on stderr, the exit status from the outcome.
 
 use std::io::IsTerminal;
+use std::process::ExitCode;
 
 use tracing_subscriber::EnvFilter;
 
@@ -104,6 +106,18 @@ pub fn init(args: &LogArgs, default: LogLevel) {
         // Colour only for a person at a terminal: logs captured to files stay plain text.
         .with_ansi(std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none())
         .try_init();
+}
+
+/// A binary's outcome as its exit code: 0 on success; 1 on failure, after one stderr line
+/// `PROGRAM: error: …` with the error and its causes (clap exits with 2 on bad usage).
+pub fn exit_code<E: std::fmt::Display>(program: &str, result: Result<(), E>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{program}: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 #[cfg(test)]

@@ -41,11 +41,5 @@ fn main() -> ExitCode {
         Some(Top::Demo(d)) => heli_gcs::demo::run(&args.link, d),
         Some(Top::Script(c)) => cli::run(&args.link, c),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("heli-gcs: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    heli_diag::exit_code("heli-gcs", result)
 }

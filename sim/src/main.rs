@@ -92,13 +92,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     heli_diag::init(&cli.log, heli_diag::LogLevel::Warn);
-    match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("heli-sim: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    heli_diag::exit_code("heli-sim", run(cli))
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
