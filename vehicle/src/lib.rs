@@ -23,13 +23,16 @@
 //!   in the vehicle role, plus the vehicle's default endpoints.
 //! - [`health`]: the link's, pacer's and plant's counters as SYS_STATUS and STATUSTEXT.
 
+mod cli;
 pub mod control;
 pub mod eval;
-pub mod health;
+pub(crate) mod health;
 pub mod link;
 pub mod mav;
 pub mod onboard;
 pub mod params;
-pub mod pilot;
+pub(crate) mod pilot;
 pub mod plant;
 pub mod run;
+
+pub use cli::main;

@@ -5,8 +5,8 @@
 //! or a gains file.
 
 use super::{gains_file, gains_under};
-use heli_vehicle::control::FreeGain;
-use heli_vehicle::control::registry::{ControllerKind, tunable};
+use crate::control::FreeGain;
+use crate::control::registry::{ControllerKind, tunable};
 use serde::Serialize;
 use std::path::PathBuf;
 

@@ -3,12 +3,12 @@
 //! PNGs.
 
 use super::{file_part, gains_file, gains_under, progress_bar};
+use crate::control::registry::ControllerKind;
+use crate::eval::matrix::{Cell, Matrix};
+use crate::eval::run::ReferenceKind;
+use crate::eval::{plot, series, table};
 use anyhow::Context as _;
 use heli_sim::{Profile, Scenario};
-use heli_vehicle::control::registry::ControllerKind;
-use heli_vehicle::eval::matrix::{Cell, Matrix};
-use heli_vehicle::eval::run::ReferenceKind;
-use heli_vehicle::eval::{plot, series, table};
 use rayon::prelude::*;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};

@@ -1,22 +1,67 @@
-//! The measuring subcommands of `heli-vehicle` (`evaluate`, `tune`, `montecarlo`) and the
-//! `controllers` list: thin drivers that parse arguments, call `heli_vehicle::eval` and
-//! print. Human output goes to stdout, except with `--json`, where stdout carries exactly one
-//! JSON document; progress bars go to stderr and only when it is a terminal.
+//! The command line of `heli-vehicle`: argument parsing, the subcommand dispatch, the
+//! measuring subcommands (`evaluate`, `tune`, `montecarlo`) and the `controllers` list, thin
+//! drivers that parse arguments, call [`crate::eval`] and print. Human output goes to stdout,
+//! except with `--json`, where stdout carries exactly one JSON document; progress bars go to
+//! stderr and only when it is a terminal. The binary's `main.rs` only calls [`main`].
+mod controllers;
+mod evaluate;
+mod montecarlo;
+mod tune;
 
-pub mod controllers;
-pub mod evaluate;
-pub mod montecarlo;
-pub mod tune;
-
+use crate::control::registry::Gains;
+use crate::eval::matrix::gains_for;
 use anyhow::Context as _;
-use heli_vehicle::control::registry::Gains;
-use heli_vehicle::eval::matrix::gains_for;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal as _;
 use std::path::Path;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// The 3-DOF helicopter's vehicle side: autopilot and measuring tools.
+#[derive(Debug, Parser)]
+#[command(name = "heli-vehicle", version, about)]
+struct Cli {
+    #[command(flatten)]
+    log: heli_diag::LogArgs,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fly scenarios × profiles × controllers and print the paper's Table 3 comparison
+    Evaluate(evaluate::Args),
+    /// Tune one controller's free gains on the nominal scenario and write a gains file
+    Tune(tune::Args),
+    /// Robustness over randomly perturbed plants and disturbances, on all cores
+    Montecarlo(montecarlo::Args),
+    /// Fly the autopilot as a MAVLink 2 vehicle over UDP (until SIGINT/SIGTERM)
+    Run(crate::run::Args),
+    /// List the vehicle parameters (`--markdown`: docs/parameters.md)
+    Params(crate::params::doc::Args),
+    /// List the controllers, one name a line (`--json`: with index and free gains)
+    Controllers(controllers::Args),
+}
+
+/// `heli-vehicle`: parse the command line, run the subcommand, map errors to exit codes
+/// (0 success, 1 failure, 2 usage by clap).
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    heli_diag::init(&cli.log, heli_diag::LogLevel::Info);
+    let result = match cli.command {
+        Command::Evaluate(args) => evaluate::run(args),
+        Command::Tune(args) => tune::run(args),
+        Command::Montecarlo(args) => montecarlo::run(args),
+        Command::Run(args) => crate::run::run(args),
+        Command::Params(args) => crate::params::doc::print(&args),
+        Command::Controllers(args) => controllers::run(&args),
+    };
+    heli_diag::exit_code("heli-vehicle", result)
+}
 
 /// A progress bar on stderr when it is a terminal, else a hidden one (no output at all).
-pub fn progress_bar(len: u64, what: &str) -> ProgressBar {
+fn progress_bar(len: u64, what: &str) -> ProgressBar {
     if !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
@@ -31,7 +76,7 @@ pub fn progress_bar(len: u64, what: &str) -> ProgressBar {
 }
 
 /// The gains of a `--gains FILE` option, read once.
-pub fn gains_file(path: Option<&Path>) -> anyhow::Result<Option<Gains>> {
+fn gains_file(path: Option<&Path>) -> anyhow::Result<Option<Gains>> {
     path.map(|p| {
         Gains::load(p).with_context(
             || "--gains: expected a gains TOML file (as written by `heli-vehicle tune`)",
@@ -42,12 +87,12 @@ pub fn gains_file(path: Option<&Path>) -> anyhow::Result<Option<Gains>> {
 
 /// The gains to fly under `profile`: the `--gains` file when given, else the profile's
 /// checked-in tuned gains (defaults for a profile without any).
-pub fn gains_under(file: &Option<Gains>, profile: &str) -> Gains {
+fn gains_under(file: &Option<Gains>, profile: &str) -> Gains {
     file.clone().unwrap_or_else(|| gains_for(profile))
 }
 
 /// A file-name-safe form of a name (scenario and profile names come from user files).
-pub fn file_part(name: &str) -> String {
+fn file_part(name: &str) -> String {
     name.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' || c == '.' {

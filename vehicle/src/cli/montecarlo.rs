@@ -1,12 +1,12 @@
 //! `heli-vehicle montecarlo`: robustness over randomly perturbed plants and random step
-//! disturbances (distribution: `heli_vehicle::eval::montecarlo`), on all cores,
+//! disturbances (distribution: `crate::eval::montecarlo`), on all cores,
 //! deterministic per seed.
 
 use super::{gains_file, gains_under, progress_bar};
+use crate::control::registry::ControllerKind;
+use crate::eval::montecarlo::{MonteCarlo, render};
 use anyhow::Context as _;
 use heli_sim::{HeliParams, Profile, Scenario};
-use heli_vehicle::control::registry::ControllerKind;
-use heli_vehicle::eval::montecarlo::{MonteCarlo, render};
 use std::io::Write as _;
 use std::path::PathBuf;
 

@@ -1,12 +1,12 @@
-//! `heli-vehicle tune`: the thin CLI over `heli_vehicle::eval::tune::tune` (the one tuning
+//! `heli-vehicle tune`: the thin CLI over `crate::eval::tune::tune` (the one tuning
 //! procedure every controller gets). Writes a gains file whose header records how it was
 //! made (controller, profiles, budget, seed, objective; no date, so reruns are identical).
 
 use super::{gains_file, gains_under, progress_bar};
+use crate::control::registry::{ControllerKind, Gains};
+use crate::eval::tune::{TuneReport, tune};
 use anyhow::Context as _;
 use heli_sim::Profile;
-use heli_vehicle::control::registry::{ControllerKind, Gains};
-use heli_vehicle::eval::tune::{TuneReport, tune};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -112,7 +112,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut base = gains_under(&gains_file(args.gains.as_deref())?, &profiles[0].name);
     let budget = match args.budget_per_gain {
         Some(per) => {
-            let n = heli_vehicle::control::registry::tunable(args.controller, &mut base)
+            let n = crate::control::registry::tunable(args.controller, &mut base)
                 .free_gains()
                 .len();
             (per * n).max(1)
@@ -164,7 +164,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("  {} = {}", g.name, g.value);
     }
     if args.explain {
-        use heli_vehicle::eval::tune::{breakdown, training_set, validation_set};
+        use crate::eval::tune::{breakdown, training_set, validation_set};
         for (set, cases) in [
             ("training", training_set(&profiles)?),
             ("validation", validation_set(&profiles)?),

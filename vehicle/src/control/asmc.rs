@@ -203,7 +203,8 @@ impl AsmcLaw {
         self
     }
 
-    /// The adapted switching gain k̂, N.
+    /// The adapted switching gain k̂, N (the tests' view of the adaptation law).
+    #[cfg(test)]
     pub fn gain(&self) -> f64 {
         self.gain
     }

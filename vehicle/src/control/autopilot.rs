@@ -242,11 +242,6 @@ impl Decoupled {
             thrust_sign: 1.0,
         }
     }
-
-    /// The autopilot's limits.
-    pub fn config(&self) -> &AutopilotConfig {
-        &self.cfg
-    }
 }
 
 fn saturate(v: f64, limit: f64) -> f64 {

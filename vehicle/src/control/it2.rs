@@ -401,7 +401,8 @@ impl It2Law {
         })
     }
 
-    /// The regressor Φ̂ computed at the last update (with a gravity term, φ_g last).
+    /// The regressor Φ̂ computed at the last update (with a gravity term, φ_g last; for tests).
+    #[cfg(test)]
     pub fn regressor(&self) -> &[f64] {
         &self.phi
     }

@@ -265,7 +265,8 @@ impl Lqr {
         }
     }
 
-    /// The feedback gain in use (for inspection and tests).
+    /// The feedback gain in use (for tests).
+    #[cfg(test)]
     pub fn gain(&self) -> Option<&Gain> {
         self.gain.as_ref().map(|(k, _)| k)
     }

@@ -16,18 +16,18 @@
 
 #![cfg_attr(not(test), warn(clippy::float_cmp))]
 
-pub mod adaptive;
-pub mod asmc;
-pub mod autopilot;
-pub mod estimator;
-pub mod fuzzy;
-pub mod hover;
-pub mod it2;
-pub mod kind;
-pub mod lqr;
-pub mod lyapunov;
-pub mod pid;
-pub mod reference;
+pub(crate) mod adaptive;
+pub(crate) mod asmc;
+pub(crate) mod autopilot;
+pub(crate) mod estimator;
+pub(crate) mod fuzzy;
+pub(crate) mod hover;
+pub(crate) mod it2;
+pub(crate) mod kind;
+pub(crate) mod lqr;
+pub(crate) mod lyapunov;
+pub(crate) mod pid;
+pub(crate) mod reference;
 pub mod registry;
 pub mod spec;
 

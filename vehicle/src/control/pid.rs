@@ -137,7 +137,8 @@ impl PidLaw {
         }
     }
 
-    /// The integral term −K_i ∫e dt, N.
+    /// The integral term −K_i ∫e dt, N (the tests' view of the anti-windup).
+    #[cfg(test)]
     pub fn integral(&self) -> f64 {
         self.integral
     }

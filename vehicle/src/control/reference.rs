@@ -29,16 +29,6 @@ impl SecondOrderFilter {
         }
     }
 
-    /// Natural frequency, rad/s.
-    pub fn omega(&self) -> f64 {
-        self.omega
-    }
-
-    /// Change the natural frequency, keeping the present output and rate (bumpless).
-    pub fn set_omega(&mut self, omega: f64) {
-        self.omega = omega;
-    }
-
     /// The set-point the output is moving to.
     pub fn target(&self) -> f64 {
         self.target
@@ -346,13 +336,6 @@ impl Shaper {
         }
     }
 
-    fn set_omega(&mut self, omega: f64) {
-        match self {
-            Self::Paper(f) => f.set_omega(omega),
-            Self::Limited(f) => f.omega = omega,
-        }
-    }
-
     fn output(&self) -> RefPoint {
         match self {
             Self::Paper(f) => f.output(),
@@ -427,12 +410,6 @@ impl ReferenceGenerator {
     /// Targets in force: (ε, ψ).
     pub fn target(&self) -> (f64, f64) {
         (self.elevation.target(), self.travel.target())
-    }
-
-    /// Change ω_n bumplessly.
-    pub fn set_omega(&mut self, omega_n: f64) {
-        self.elevation.set_omega(omega_n);
-        self.travel.set_omega(omega_n);
     }
 
     /// New settings (ω_n, limits), continuing from the present position and rate of each

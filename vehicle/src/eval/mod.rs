@@ -1,14 +1,14 @@
 //! The measuring tools: closed-loop runs of the paper's scenarios and their metrics.
 
-pub mod matrix;
-pub mod metrics;
-pub mod montecarlo;
-pub mod plot;
+pub(crate) mod matrix;
+pub(crate) mod metrics;
+pub(crate) mod montecarlo;
+pub(crate) mod plot;
 pub mod run;
-pub mod series;
-pub mod table;
-pub mod trim;
-pub mod tune;
+pub(crate) mod series;
+pub(crate) mod table;
+pub(crate) mod trim;
+pub(crate) mod tune;
 
 pub use metrics::{Metrics, MetricsConfig};
 pub use run::{RunResult, RunSpec, Sample, run};

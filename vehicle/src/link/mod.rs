@@ -2,7 +2,7 @@
 //! ground station, in the vehicle role), re-exported under the vehicle's names, plus the
 //! vehicle's default endpoints ([`endpoint`]).
 
-pub mod endpoint;
+pub(crate) mod endpoint;
 
 pub use endpoint::{Endpoint, EndpointError, default_endpoints};
 pub use heli_protocol::link::{

@@ -81,7 +81,8 @@ impl FtpServer {
         (crc32(0, &self.general), meta::uri(meta::GENERAL_PATH))
     }
 
-    /// Number of open sessions.
+    /// Number of open sessions (the tests' check of the session bound).
+    #[cfg(test)]
     pub fn open_sessions(&self) -> usize {
         self.sessions.len()
     }

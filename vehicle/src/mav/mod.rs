@@ -14,15 +14,15 @@
 //! - [`streams`] and [`telemetry`]: what is sent periodically, on the vehicle clock.
 //! - [`text`] sends STATUSTEXT.
 
-pub mod commands;
-pub mod dispatch;
-pub mod flight;
-pub mod ftp;
-pub mod mission;
-pub mod param_proto;
-pub mod streams;
-pub mod telemetry;
-pub mod text;
+pub(crate) mod commands;
+pub(crate) mod dispatch;
+pub(crate) mod flight;
+pub(crate) mod ftp;
+pub(crate) mod mission;
+pub(crate) mod param_proto;
+pub(crate) mod streams;
+pub(crate) mod telemetry;
+pub(crate) mod text;
 
 #[cfg(test)]
 mod tests;

@@ -108,7 +108,6 @@ impl IntervalRequest {
 struct Stream {
     msg: u32,
     interval: Option<f64>,
-    overridden: bool,
     next_due: f64,
 }
 
@@ -137,7 +136,6 @@ impl Streams {
             .map(|&msg| Stream {
                 msg,
                 interval: default_interval(msg, rates),
-                overridden: false,
                 next_due: now,
             })
             .collect();
@@ -176,7 +174,6 @@ impl Streams {
         let stream = Stream {
             msg,
             interval,
-            overridden: true,
             next_due: now,
         };
         match at {
@@ -258,39 +255,16 @@ impl Streams {
         self.streams.iter().any(|s| s.msg == msg)
     }
 
-    /// New default rates (SR_* changed): streams not overridden follow them.
+    /// New default rates (SR_* changed): the shared schedule follows them; peers' own
+    /// intervals ([`Streams::set_for`]) stay.
     pub fn set_defaults(&mut self, rates: &StreamRates, now: f64) {
-        for s in self.streams.iter_mut().filter(|s| !s.overridden) {
+        for s in &mut self.streams {
             let next = default_interval(s.msg, rates);
             if next != s.interval {
                 s.interval = next;
                 s.next_due = now;
             }
         }
-    }
-
-    /// Change the shared schedule of `msg` for every peer without an override; false if
-    /// `msg` is not a stream. (SET_MESSAGE_INTERVAL uses [`Streams::set_for`], per peer.)
-    pub fn set(&mut self, msg: u32, req: IntervalRequest, rates: &StreamRates, now: f64) -> bool {
-        let Some(s) = self.streams.iter_mut().find(|s| s.msg == msg) else {
-            return false;
-        };
-        match req {
-            IntervalRequest::Default => {
-                s.interval = default_interval(msg, rates);
-                s.overridden = false;
-            }
-            IntervalRequest::Off => {
-                s.interval = None;
-                s.overridden = true;
-            }
-            IntervalRequest::Every(dt) => {
-                s.interval = Some(dt);
-                s.overridden = true;
-            }
-        }
-        s.next_due = now;
-        true
     }
 
     /// The interval in force for `msg` as GET_MESSAGE_INTERVAL reports it: µs, −1 when off,
@@ -382,26 +356,21 @@ mod tests {
     }
 
     #[test]
-    fn set_message_interval_overrides_and_resets() {
+    fn new_defaults_move_the_shared_schedule_not_a_peers_own() {
         let r = rates();
         let mut s = Streams::new(&r, 0.0);
-        assert!(s.set(id::ATTITUDE, IntervalRequest::Every(0.02), &r, 0.0));
-        assert_eq!(s.interval_us(id::ATTITUDE), 20_000);
-        assert_eq!(count(&mut s, id::ATTITUDE, 1.0, 0.01), 50);
-        s.set(id::ATTITUDE, IntervalRequest::Off, &r, 0.0);
-        assert_eq!(s.interval_us(id::ATTITUDE), -1);
-        assert_eq!(count(&mut s, id::ATTITUDE, 1.0, 0.01), 0);
-        // Defaults changing does not touch an overridden stream...
+        assert_eq!(
+            s.set_for(7, id::ATTITUDE, IntervalRequest::Off, 0.0),
+            Ok(())
+        );
         let fast = StreamRates {
             attitude: 50.0,
             ..r
         };
         s.set_defaults(&fast, 0.0);
-        assert_eq!(s.interval_us(id::ATTITUDE), -1);
-        // ...until it is reset to its default.
-        s.set(id::ATTITUDE, IntervalRequest::Default, &fast, 0.0);
         assert_eq!(s.interval_us(id::ATTITUDE), 20_000);
-        assert!(!s.set(9999, IntervalRequest::Off, &r, 0.0));
+        assert_eq!(count(&mut s, id::ATTITUDE, 1.0, 0.01), 50);
+        assert_eq!(s.interval_us_for(7, id::ATTITUDE), -1);
         assert_eq!(s.interval_us(9999), 0);
     }
 

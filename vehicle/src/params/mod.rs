@@ -3,13 +3,13 @@
 //! reference ([`doc`]); from the same table the component metadata served over MAVLink FTP
 //! ([`meta`]) and the packed `@PARAM/param.pck` ([`pck`]).
 
-pub mod doc;
+pub(crate) mod doc;
 pub mod file;
-pub mod meta;
-pub mod pck;
-pub mod slot;
-pub mod store;
-pub mod table;
+pub(crate) mod meta;
+pub(crate) mod pck;
+pub(crate) mod slot;
+pub(crate) mod store;
+pub(crate) mod table;
 
 pub use store::{Change, ParamError, ParamStore, Settings, StreamRates};
 pub use table::{Binding, Kind, PARAMS, ParamDef, Setting};

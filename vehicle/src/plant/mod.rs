@@ -4,7 +4,7 @@
 //! reading): the control loop then stops commanding thrust and reports it.
 
 pub mod hil;
-pub mod monitor;
+pub(crate) mod monitor;
 
 use crate::health::PlantFaults;
 use heli_sim::{HeliParams, Profile, Scenario, Simulator};

@@ -5,7 +5,7 @@
 //! reader of the wall clock. Shutdown on SIGINT/SIGTERM saves the parameters, flushes the
 //! log and returns normally (exit code 0).
 
-pub mod fly;
+pub(crate) mod fly;
 pub mod pacer;
 pub mod setup;
 

@@ -13,8 +13,8 @@
 // stations in use; answering them is the point, so their deprecation is not a warning here.
 #![allow(deprecated)]
 
-pub mod item;
-pub mod runner;
+pub(crate) mod item;
+pub(crate) mod runner;
 
 use crate::link::PeerId;
 use heli_protocol::MavMessage;
