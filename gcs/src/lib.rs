@@ -10,11 +10,13 @@
 //! - [`tui`]: the interactive view (ratatui); [`demo`] runs it on a local simulated vehicle.
 
 pub mod cli;
-pub mod demo;
-pub mod link;
+pub(crate) mod demo;
+pub(crate) mod link;
 pub mod mission_file;
-pub mod model;
-pub mod plot;
-pub mod series;
-pub mod tlog_read;
+pub(crate) mod model;
+pub(crate) mod plot;
+pub(crate) mod series;
+pub(crate) mod tlog_read;
 pub mod tui;
+
+pub use cli::main;

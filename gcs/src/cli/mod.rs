@@ -1,19 +1,64 @@
 //! The scriptable subcommands: one runner per subcommand over the pure core
 //! ([`session::Session`] pumps it on the link). Human output by default, `--json` for scripts;
-//! a refusal or a missing answer is an error (exit code 1) saying what happened.
+//! a refusal or a missing answer is an error (exit code 1) saying what happened. The
+//! command line itself ([`main`]) is here too, so the binary's `main.rs` only calls it.
 
-pub mod describe;
-pub mod flight;
-pub mod mission;
-pub mod offline;
-pub mod params;
+pub(crate) mod describe;
+pub(crate) mod flight;
+pub(crate) mod mission;
+pub(crate) mod offline;
+pub(crate) mod params;
 pub mod session;
 
 use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use session::LinkOpts;
+
+/// Terminal ground station of the 3-DOF helicopter. Without a subcommand: the live view.
+#[derive(Debug, Parser)]
+#[command(name = "heli-gcs", version, about)]
+struct Cli {
+    #[command(flatten)]
+    link: LinkOpts,
+    #[command(flatten)]
+    log: heli_diag::LogArgs,
+    #[command(subcommand)]
+    command: Option<Top>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Top {
+    /// Start a simulated vehicle on loopback and open the live view on it
+    Demo(crate::demo::DemoArgs),
+    #[command(flatten)]
+    Script(Command),
+}
+
+/// `heli-gcs`: parse the command line, run the live view or the subcommand, map errors to
+/// exit codes (0 success, 1 failure or refusal, 2 usage by clap). Without a subcommand it
+/// opens the interactive view.
+pub fn main() -> ExitCode {
+    let args = Cli::parse();
+    // The live view owns the terminal: diagnostics there only when asked for (redirect
+    // stderr to a file), everywhere else warnings and errors by default.
+    let default = match args.command {
+        None | Some(Top::Demo(_)) => heli_diag::LogLevel::Off,
+        Some(Top::Script(_)) => heli_diag::LogLevel::Warn,
+    };
+    heli_diag::init(&args.log, default);
+    let result = match &args.command {
+        None => crate::tui::interactive(&args.link, || None, |_| Ok(())),
+        Some(Top::Demo(d)) => crate::demo::run(&args.link, d),
+        Some(Top::Script(c)) => run(&args.link, c),
+    };
+    heli_diag::exit_code("heli-gcs", result)
+}
 
 /// What the command line asks for (besides the interactive view).
 #[derive(Debug, Clone, clap::Subcommand)]
-pub enum Command {
+enum Command {
     /// Print the state of every vehicle heard (or the one --sysid names)
     Status,
     /// Arm the vehicle (it enters HOLD)
@@ -81,7 +126,7 @@ pub enum Command {
 }
 
 /// Run a scriptable subcommand.
-pub fn run(opts: &session::LinkOpts, cmd: &Command) -> anyhow::Result<()> {
+fn run(opts: &session::LinkOpts, cmd: &Command) -> anyhow::Result<()> {
     match cmd {
         Command::Plot { log, out } => return offline::plot(opts, log, out),
         Command::Export { log, csv } => return offline::export(opts, log, csv),

@@ -11,18 +11,18 @@
 //! - [`metadata_tx`] and [`param_meta`]: the vehicle's parameter metadata (units, ranges,
 //!   descriptions), downloaded from it over MAVLink FTP (component information).
 
-pub mod command_tx;
-pub mod history;
-pub mod link_quality;
-pub mod metadata_tx;
-pub mod mission_tx;
-pub mod param_meta;
-pub mod param_tx;
-pub mod params;
-pub mod requests;
-pub mod telemetry;
-pub mod tx;
-pub mod vehicle;
+pub(crate) mod command_tx;
+pub(crate) mod history;
+pub(crate) mod link_quality;
+pub(crate) mod metadata_tx;
+pub(crate) mod mission_tx;
+pub(crate) mod param_meta;
+pub(crate) mod param_tx;
+pub(crate) mod params;
+pub(crate) mod requests;
+pub(crate) mod telemetry;
+pub(crate) mod tx;
+pub(crate) mod vehicle;
 
 #[cfg(test)]
 mod tests;

@@ -5,7 +5,7 @@
 //! and panic), a key-reader thread, the UDP link and the clock.
 
 pub mod app;
-pub mod param_browser;
+pub(crate) mod param_browser;
 pub mod snapshot;
 pub mod view;
 
