@@ -18,9 +18,6 @@ pub const COMMAND_ACK_ID: u32 = COMMAND_ACK_DATA::ID;
 /// COMMAND_ACK CRC_EXTRA (from the message definition; checked against the dialect in tests).
 pub const COMMAND_ACK_EXTRA_CRC: u8 = 143;
 
-/// MAV_RESULT_UNSUPPORTED: the answer to a command the vehicle does not implement.
-pub const MAV_RESULT_UNSUPPORTED: u8 = 3;
-
 /// Offset of the `command` field in both COMMAND_LONG and COMMAND_INT: both start with 28 bytes
 /// of 4-byte fields (seven floats, or four floats, two int32 and a float), then the uint16.
 const COMMAND_OFFSET: usize = 28;

@@ -12,7 +12,7 @@
 //! - [`param_id`]: the 16-byte parameter-name field.
 //! - [`setpoint`]: why a SET_ATTITUDE_TARGET is refused, as typed codes (sent as STATUSTEXT).
 //! - [`frame`]: sans-IO parsing of one UDP datagram into MAVLink 1/2 frames.
-//! - [`command`]: raw COMMAND_LONG/INT fields and the [`Outbound`] message type.
+//! - `command`: raw COMMAND_LONG/INT fields and the [`Outbound`] message type (re-exported).
 //! - [`encode`]: MAVLink 2 serialization (optionally signed) of an [`Outbound`].
 //! - [`enum_repair`]: messages whose only fault is one undefined enum byte, made answerable.
 //! - [`hil`]: the HIL wire contract with the plant (simulator process or hardware bridge):
@@ -32,7 +32,7 @@
 //!   build, and the tokio driver (sockets, wall clock, log file) behind feature `link`.
 
 pub mod angles;
-pub mod command;
+mod command;
 pub mod encode;
 pub mod endpoint;
 pub mod enum_repair;
@@ -45,7 +45,7 @@ pub mod ids;
 pub mod link;
 pub mod metadata;
 pub mod mission_item;
-pub mod mission_raw;
+mod mission_raw;
 pub mod mode;
 pub mod param_id;
 pub mod setpoint;
