@@ -6,21 +6,26 @@
 //! report. Profiles (sensor, rotor and mechanical realism) and scenarios (the paper's tests)
 //! are data files. `docs/simulator.md` documents every reading and choice.
 //!
-//! - [`model`]: eqs (1a)–(1c) and RK4; [`params`]: Table 1.
-//! - [`profile`]: `paper` and `rig`; [`scenario`]: the paper's four tests.
-//! - [`simulator`]: the stepped plant with rotors, stops, disturbances and sensors.
+//! - [`model`]: eqs (1a)–(1c) and RK4; `params`: Table 1 ([`HeliParams`]).
+//! - `profile`: `paper` and `rig` ([`Profile`]); `scenario`: the paper's four tests
+//!   ([`Scenario`]).
+//! - `simulator`: the stepped plant with rotors, stops, disturbances and sensors
+//!   ([`Simulator`]).
+//!
+//! The modules in code font are private: their types are re-exported here, and nothing else
+//! of theirs is used outside the crate.
 //! - [`serve`]: the simulator behind a MAVLink HIL link, in lockstep, with injected faults
 //!   (behind `heli-sim serve`).
 //! - [`replay`]: the open-loop replay of logged rotor commands behind `heli-sim replay`.
 
-pub mod error;
+mod error;
 pub mod model;
-pub mod params;
-pub mod profile;
+mod params;
+mod profile;
 pub mod replay;
-pub mod scenario;
+mod scenario;
 pub mod serve;
-pub mod simulator;
+mod simulator;
 mod toml_io;
 
 pub use error::SimError;
