@@ -171,10 +171,7 @@ def main():
                              "warn"], stdout=subprocess.DEVNULL)
     reader = None
     try:
-        c = sm.connect(args.port)
-        sm.hb(c)
-        if sm.wait(c, "HEARTBEAT", 10.0, lambda m: m.get_srcSystem() == 1) is None:
-            sys.exit("no vehicle heartbeat")
+        c = sm.greet(sm.connect(args.port))
         sm.param_set(c, "SR_DEBUG", 100.0)
         ack = sm.command(c, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         if ack is None or ack.result != mav.MAV_RESULT_ACCEPTED:

@@ -64,10 +64,7 @@ def measure(exe, args):
                              "1", "--log-level", "warn"], stdout=subprocess.DEVNULL)
     busy = None
     try:
-        c = sm.connect(args.port)
-        sm.hb(c)
-        if sm.wait(c, "HEARTBEAT", 10.0, lambda m: m.get_srcSystem() == 1) is None:
-            sys.exit("no vehicle heartbeat")
+        c = sm.greet(sm.connect(args.port))
         sm.param_set(c, "SR_ATTITUDE", 100.0)
         if args.load:
             busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])

@@ -43,6 +43,15 @@ def hb(c):
     c.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)
 
 
+def greet(c):
+    """Send our heartbeat on `c` and wait for the vehicle's (system 1); exit the script if
+    none comes within 10 s. Returns `c`."""
+    hb(c)
+    if wait(c, "HEARTBEAT", 10.0, lambda m: m.get_srcSystem() == 1) is None:
+        sys.exit("no vehicle heartbeat")
+    return c
+
+
 def wait(c, typ, timeout, cond=None, max_datagrams=5_000_000):
     """The first `typ` message (matching `cond`) within `timeout`. At --speed max the vehicle
     sends far more telemetry than pymavlink can parse, so datagrams of other types are skipped
@@ -106,10 +115,7 @@ def main():
     proc = subprocess.Popen([exe, "run", "--link", f"udpin:127.0.0.1:{args.port}", "--speed",
                              "max", "--log-level", "warn"], stdout=subprocess.DEVNULL)
     try:
-        c = connect(args.port)
-        hb(c)
-        if wait(c, "HEARTBEAT", 10.0, lambda m: m.get_srcSystem() == 1) is None:
-            sys.exit("no vehicle heartbeat")
+        c = greet(connect(args.port))
         param_set(c, "FS_GCS_TIMEOUT", 600.0)
         param_set(c, "FS_GCS_ACTION", 0.0)
         ack = command(c, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)

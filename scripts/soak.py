@@ -255,9 +255,7 @@ def main():
         # Setup on A's socket before its thread starts (sm.wait reads it directly).
         flyer = Flyer()
         a = Gcs(args.port, 255, set(ID.values()), stop, flyer.on_msg)
-        sm.hb(a.c)
-        if sm.wait(a.c, "HEARTBEAT", 10.0, lambda m: m.get_srcSystem() == 1) is None:
-            sys.exit("no vehicle heartbeat")
+        sm.greet(a.c)
         sm.param_set(a.c, "FS_GCS_TIMEOUT", 600.0)
         sm.param_set(a.c, "FS_GCS_ACTION", 0.0)
         ack = upload(a.c, [(args.hold, e, t) for e, t in TARGETS])
