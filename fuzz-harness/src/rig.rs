@@ -31,7 +31,7 @@ use heli_protocol::mavlink::{MavlinkVersion, Message, MessageData};
 use heli_protocol::{MavHeader, MavMessage, Outbound};
 use heli_vehicle::link::core::LinkCore;
 use heli_vehicle::link::{Destination, Endpoint, Inbound, InboundMessage, LinkConfig, PeerId};
-use heli_vehicle::mav::{Identity, Persistence, ProtocolMachine};
+use heli_vehicle::mav::{Persistence, ProtocolMachine};
 use heli_vehicle::onboard::{Decided, Inputs, Report, Request, Setup, VehicleCore};
 use heli_vehicle::params::ParamStore;
 use heli_vehicle::plant::PlantMeasurement;
@@ -101,22 +101,8 @@ impl Rig {
             14560,
         )))]);
         let profile = heli_sim::Profile::builtin("paper").expect("the paper profile is built in");
-        let id = Identity {
-            system_id: 1,
-            component_id: 1,
-            unix_epoch_us: EPOCH_US,
-        };
-        let setup = Setup {
-            id,
-            store: ParamStore::new(profile_gains(&profile)),
-            persistence: Persistence::File,
-            rest_elevation: None,
-            hold_when_disarmed: true,
-            monitor: None,
-            notes: Vec::new(),
-            params_problem: None,
-            signing: false,
-        };
+        let store = ParamStore::new(profile_gains(&profile));
+        let setup = Setup::bare(store, Persistence::File, EPOCH_US);
         Rig {
             core: LinkCore::new(&cfg),
             vehicle: VehicleCore::new(setup, &PlantMeasurement::default())

@@ -12,7 +12,7 @@ use heli_gcs::mission_file::{Step, toml_file, wpl};
 use heli_protocol::dialect::*;
 use heli_protocol::mavlink::{MavlinkVersion, Message};
 use heli_protocol::param_id::encode_param_id;
-use heli_protocol::{Encoder, MavMessage, Outbound, SigningKey};
+use heli_protocol::{Encoder, MavMessage, Outbound, SigningKey, station};
 use heli_vehicle::params::ParamStore;
 use heli_vehicle::params::file;
 use heli_vehicle::run::setup::profile_gains;
@@ -47,24 +47,12 @@ pub fn golden_frames() -> Vec<(String, Vec<u8>)> {
 }
 
 fn param_set(name: &str, value: f32) -> MavMessage {
-    MavMessage::PARAM_SET(PARAM_SET_DATA {
-        param_value: value,
-        target_system: 1,
-        target_component: 1,
-        param_id: encode_param_id(name).expect("a table name"),
-        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
-    })
+    let id = encode_param_id(name).expect("a table name");
+    station::param_set(id, value, (1, 1))
 }
 
 fn command(cmd: MavCmd, p1: f32, p2: f32) -> MavMessage {
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: p1,
-        param2: p2,
-        command: cmd,
-        target_system: 1,
-        target_component: 1,
-        ..Default::default()
-    })
+    station::command_long(cmd, [p1, p2, 0.0, 0.0, 0.0, 0.0, 0.0], (1, 1), 0)
 }
 
 fn attitude_item(seq: u16, hold: f32, elevation: f32, travel: f32) -> MavMessage {

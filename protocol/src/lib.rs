@@ -21,6 +21,8 @@
 //! - [`endpoint`]: the `udpin:IP:PORT` / `udpout:IP:PORT` link address syntax.
 //! - [`signing`]: the signing key, signature verification with replay protection, and the
 //!   admission rule for unsigned frames.
+//! - [`station`]: what a ground station sends (HEARTBEAT, COMMAND_LONG, a set-point's
+//!   SET_ATTITUDE_TARGET), built once for heli-gcs and the vehicle's tests alike.
 //! - [`telemetry`]: the vehicle's NAMED_VALUE_FLOAT names and the weights layout of its
 //!   DEBUG_FLOAT_ARRAY messages.
 //! - [`tlog`]: `.tlog` records with signatures stripped.
@@ -50,6 +52,7 @@ pub mod mode;
 pub mod param_id;
 pub mod setpoint;
 pub mod signing;
+pub mod station;
 pub mod telemetry;
 pub mod tlog;
 

@@ -17,17 +17,14 @@
 //! Run: `cargo bench -p heli-vehicle --bench step -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use heli_protocol::angles::{Euler, quaternion_from_euler};
-use heli_protocol::dialect::{
-    AttitudeTargetTypemask, COMMAND_LONG_DATA, MavCmd, SET_ATTITUDE_TARGET_DATA,
-};
-use heli_protocol::{FlightMode, MavHeader, MavMessage};
+use heli_protocol::dialect::MavCmd;
+use heli_protocol::{FlightMode, MavMessage, station};
 use heli_sim::{HeliParams, Profile, Scenario};
 use heli_vehicle::control::registry::{ControllerKind, Gains};
 use heli_vehicle::eval::run::gains_for_profile;
 use heli_vehicle::eval::{RunSpec, run};
 use heli_vehicle::link::{Inbound, InboundMessage};
-use heli_vehicle::mav::{Identity, Persistence};
+use heli_vehicle::mav::Persistence;
 use heli_vehicle::onboard::scheduled::Scheduled;
 use heli_vehicle::onboard::{Inputs, Rotors, Setup, VehicleCore};
 use heli_vehicle::params::ParamStore;
@@ -151,62 +148,25 @@ struct Vehicle {
 }
 
 fn from_gcs(msg: MavMessage) -> Inbound {
-    Inbound {
-        peer: 1,
-        header: MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        },
-        message: InboundMessage::Known(msg),
-        signed: false,
-    }
+    Inbound::from_ground_station(1, InboundMessage::Known(msg))
 }
 
 fn setpoint(elevation: f64, travel: f64) -> Inbound {
-    from_gcs(MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
-        q: quaternion_from_euler(Euler {
-            roll: elevation,
-            pitch: 0.0,
-            yaw: travel,
-        }),
-        target_system: 1,
-        target_component: 1,
-        type_mask: AttitudeTargetTypemask::from_bits_retain(1 | 2 | 4 | 64),
-        ..Default::default()
-    }))
+    let target = station::attitude_target(elevation, travel, (1, 1), 0);
+    from_gcs(MavMessage::SET_ATTITUDE_TARGET(target))
 }
 
 fn command(command: MavCmd, p1: f32, p2: f32) -> Inbound {
-    from_gcs(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: p1,
-        param2: p2,
-        command,
-        target_system: 1,
-        target_component: 1,
-        ..Default::default()
-    }))
+    let params = [p1, p2, 0.0, 0.0, 0.0, 0.0, 0.0];
+    from_gcs(station::command_long(command, params, (1, 1), 0))
 }
 
 impl Vehicle {
     fn new(profile: &Profile) -> Self {
         let mut plant = SimPlant::new(&profile.name, 0).expect("plant");
         let m = plant.measure();
-        let setup = Setup {
-            id: Identity {
-                system_id: 1,
-                component_id: 1,
-                unix_epoch_us: 0,
-            },
-            store: ParamStore::new(profile_gains(profile)),
-            persistence: Persistence::None,
-            rest_elevation: None,
-            hold_when_disarmed: true,
-            monitor: None,
-            notes: Vec::new(),
-            params_problem: None,
-            signing: false,
-        };
+        let store = ParamStore::new(profile_gains(profile));
+        let setup = Setup::bare(store, Persistence::None, 0);
         let core = VehicleCore::new(setup, &m).expect("core");
         let mut v = Self {
             plant,

@@ -2,8 +2,8 @@
 //! for the same command arrives; IN_PROGRESS keeps waiting without resending, any other
 //! result ends it (ACCEPTED is success, the rest are refusals).
 
-use heli_protocol::MavMessage;
-use heli_protocol::dialect::{COMMAND_LONG_DATA, MavCmd, MavResult};
+use heli_protocol::dialect::{MavCmd, MavResult};
+use heli_protocol::{MavMessage, station};
 
 use super::tx::{Exchange, Out, Peer, Retrier, Retry, Retrying, Step, Success, TxError};
 
@@ -35,20 +35,8 @@ impl CommandTx {
     }
 
     fn message(&self, confirmation: u8) -> MavMessage {
-        let p = self.params;
-        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command: self.command,
-            target_system: self.peer.system,
-            target_component: self.peer.component,
-            confirmation,
-        })
+        let target = (self.peer.system, self.peer.component);
+        station::command_long(self.command, self.params, target, confirmation)
     }
 }
 

@@ -308,7 +308,7 @@ impl Gcs {
     /// Time passes: our heartbeat, retries and timeouts.
     pub fn tick(&mut self, now: f64) {
         if now >= self.next_heartbeat {
-            self.out.push(requests::heartbeat());
+            self.out.push(heli_protocol::station::heartbeat());
             // Skip missed beats rather than bursting after a stall.
             self.next_heartbeat = (self.next_heartbeat + self.cfg.heartbeat_period)
                 .max(now + self.cfg.heartbeat_period * 0.5);

@@ -3,9 +3,7 @@
 //! with PARAM_REQUEST_LIST, re-requesting missing indices one by one.
 
 use heli_protocol::MavMessage;
-use heli_protocol::dialect::{
-    MavParamType, PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA,
-};
+use heli_protocol::dialect::{PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA};
 use heli_protocol::mavlink::types::CharArray;
 use heli_protocol::param_id::{ParamIdError, encode_param_id};
 
@@ -45,13 +43,8 @@ impl ParamSetTx {
     }
 
     fn message(&self) -> MavMessage {
-        MavMessage::PARAM_SET(PARAM_SET_DATA {
-            param_value: self.value,
-            target_system: self.peer.system,
-            target_component: self.peer.component,
-            param_id: self.id,
-            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
-        })
+        let target = (self.peer.system, self.peer.component);
+        heli_protocol::station::param_set(self.id, self.value, target)
     }
 }
 
@@ -240,12 +233,9 @@ impl Exchange for ParamListTx {
 mod tests {
     use super::*;
     use crate::model::tx::Transaction;
-    use heli_protocol::dialect::PARAM_VALUE_DATA;
+    use heli_protocol::dialect::{MavParamType, PARAM_VALUE_DATA};
 
-    const PEER: Peer = Peer {
-        system: 1,
-        component: 1,
-    };
+    const PEER: Peer = Peer::VEHICLE;
     const RETRY: Retry = Retry {
         interval: 0.5,
         attempts: 3,

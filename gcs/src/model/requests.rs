@@ -1,29 +1,14 @@
-//! One-way messages the ground station sends: its heartbeat and attitude setpoints, and the
-//! parameter layouts of the commands it uses.
+//! One-way messages the ground station sends (attitude set-points, in the wire form of
+//! [`heli_protocol::station`], which also has our heartbeat), and the parameter layouts of
+//! the commands it uses.
 
-use heli_protocol::angles::{Euler, TYPE_MASK_IGNORE_BODY_RATES, TYPE_MASK_IGNORE_THROTTLE};
-use heli_protocol::dialect::{
-    AttitudeTargetTypemask, HEARTBEAT_DATA, MavAutopilot, MavModeFlag, MavState, MavType,
-    SET_ATTITUDE_TARGET_DATA,
-};
-use heli_protocol::{FlightMode, MavMessage, angles};
+use heli_protocol::dialect::MavModeFlag;
+use heli_protocol::{FlightMode, MavMessage, station};
 
 use super::tx::Peer;
 
 /// ARM_DISARM param2 that disarms in any mode.
 pub const FORCE_DISARM: f32 = 21196.0;
-
-/// Our HEARTBEAT: a ground station, no autopilot, active.
-pub fn heartbeat() -> MavMessage {
-    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode: 0,
-        mavtype: MavType::MAV_TYPE_GCS,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-        base_mode: MavModeFlag::empty(),
-        system_status: MavState::MAV_STATE_ACTIVE,
-        mavlink_version: 3,
-    })
-}
 
 /// ARM_DISARM params: p1 1 = arm / 0 = disarm, p2 = force.
 pub fn arm_params(arm: bool, force: bool) -> (&'static str, [f32; 7]) {
@@ -45,21 +30,16 @@ pub fn mode_params(mode: FlightMode) -> [f32; 7] {
     [custom, mode.custom_mode() as f32, 0.0, 0.0, 0.0, 0.0, 0.0]
 }
 
-/// SET_ATTITUDE_TARGET for elevation ε = roll and travel ψ = yaw (rad); pitch is the
-/// autopilot's own and sent as 0; rates and thrust are marked ignored. Travel travels
-/// wrapped in the quaternion: the vehicle takes the travel nearest its present one.
+/// SET_ATTITUDE_TARGET to `peer` for elevation ε and travel ψ (rad)
+/// ([`station::attitude_target`]).
 pub fn setpoint(peer: Peer, elevation: f64, travel: f64, time_boot_ms: u32) -> MavMessage {
-    let q = angles::quaternion_from_euler(Euler::from_helicopter(elevation, 0.0, travel));
-    MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
+    let target = (peer.system, peer.component);
+    MavMessage::SET_ATTITUDE_TARGET(station::attitude_target(
+        elevation,
+        travel,
+        target,
         time_boot_ms,
-        q,
-        target_system: peer.system,
-        target_component: peer.component,
-        type_mask: AttitudeTargetTypemask::from_bits_retain(
-            TYPE_MASK_IGNORE_BODY_RATES | TYPE_MASK_IGNORE_THROTTLE,
-        ),
-        ..Default::default()
-    })
+    ))
 }
 
 #[cfg(test)]
@@ -92,9 +72,5 @@ mod tests {
         assert_eq!(arm_params(true, false).1[0], 1.0);
         assert_eq!(arm_params(false, true).1[..2], [0.0, 21196.0]);
         assert_eq!(mode_params(FlightMode::Track)[..2], [1.0, 2.0]);
-        let MavMessage::HEARTBEAT(h) = heartbeat() else {
-            panic!()
-        };
-        assert_eq!(h.mavtype, MavType::MAV_TYPE_GCS);
     }
 }

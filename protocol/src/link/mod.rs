@@ -120,6 +120,23 @@ pub struct Inbound {
     pub signed: bool,
 }
 
+impl Inbound {
+    /// `message` from `peer`, a ground station at the default ids (255/190), sequence 0,
+    /// unsigned: the ground-station traffic of the vehicle's tests, benches and fuzz rig.
+    pub fn from_ground_station(peer: PeerId, message: InboundMessage) -> Inbound {
+        Inbound {
+            peer,
+            header: MavHeader {
+                system_id: ids::GCS_SYSTEM_ID.into(),
+                component_id: ids::GCS_COMPONENT_ID,
+                sequence: 0,
+            },
+            message,
+            signed: false,
+        }
+    }
+}
+
 /// What arrived.
 // Known carries a whole dialect message; values are consumed at once, boxing would only add
 // an allocation per message.

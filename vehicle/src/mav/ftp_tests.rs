@@ -256,23 +256,14 @@ fn param_pck_snapshot_is_taken_at_open() {
     assert_eq!(&r[0].data[..2], &[0x1c, 0x67]);
 }
 fn ftp_frame(target_system: u8, req: &FtpMessage) -> crate::link::Inbound {
-    crate::link::Inbound {
-        peer: 7,
-        header: heli_protocol::MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        },
-        message: crate::link::InboundMessage::Known(MavMessage::FILE_TRANSFER_PROTOCOL(
-            FILE_TRANSFER_PROTOCOL_DATA {
-                target_network: 0,
-                target_system,
-                target_component: 1,
-                payload: req.encode(),
-            },
-        )),
-        signed: false,
-    }
+    let ftp = FILE_TRANSFER_PROTOCOL_DATA {
+        target_network: 0,
+        target_system,
+        target_component: 1,
+        payload: req.encode(),
+    };
+    let message = MavMessage::FILE_TRANSFER_PROTOCOL(ftp);
+    crate::link::Inbound::from_ground_station(7, crate::link::InboundMessage::Known(message))
 }
 
 #[test]

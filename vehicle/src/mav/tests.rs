@@ -8,10 +8,9 @@
 
 use super::*;
 use crate::link::{Inbound, InboundMessage};
-use heli_protocol::MavHeader;
-use heli_protocol::angles::{Euler, quaternion_from_euler};
 use heli_protocol::dialect::*;
 use heli_protocol::param_id::{decode_param_id, encode_param_id};
+use heli_protocol::{MavHeader, station};
 use std::f64::consts::PI;
 
 const DT: f64 = 0.01;
@@ -37,16 +36,7 @@ fn id() -> Identity {
 
 /// `message` from the ground station (GCS_PEER, 255/190, sequence 0) as the link delivers it.
 fn gcs_inbound(message: InboundMessage) -> Inbound {
-    Inbound {
-        peer: GCS_PEER,
-        header: MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        },
-        message,
-        signed: false,
-    }
+    Inbound::from_ground_station(GCS_PEER, message)
 }
 
 impl H {
@@ -161,29 +151,12 @@ impl H {
         param1: f32,
         param2: f32,
     ) -> Vec<(Destination, Outbound)> {
-        self.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            command,
-            param1,
-            param2,
-            target_system: 1,
-            ..Default::default()
-        }))
+        let params = [param1, param2, 0.0, 0.0, 0.0, 0.0, 0.0];
+        self.send(station::command_long(command, params, (1, 0), 0))
     }
 
     fn cmd(&mut self, command: MavCmd, p: [f32; 7], confirmation: u8) -> MavResult {
-        let out = self.send(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command,
-            target_system: 1,
-            target_component: 1,
-            confirmation,
-        }));
+        let out = self.send(station::command_long(command, p, (1, 1), confirmation));
         let acks: Vec<_> = msgs(&out)
             .into_iter()
             .filter_map(|m| match m {
@@ -246,14 +219,7 @@ fn p1(v: f32) -> [f32; 7] {
 }
 
 fn gcs_heartbeat() -> MavMessage {
-    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode: 0,
-        mavtype: MavType::MAV_TYPE_GCS,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-        base_mode: MavModeFlag::empty(),
-        system_status: MavState::MAV_STATE_ACTIVE,
-        mavlink_version: 3,
-    })
+    station::heartbeat()
 }
 
 fn msgs(out: &[(Destination, Outbound)]) -> Vec<MavMessage> {
@@ -297,18 +263,7 @@ fn count_to(out: &[(Destination, Outbound)], peer: PeerId, msg_id: u32) -> usize
 }
 
 fn setpoint(elev_deg: f64, travel_deg: f64) -> SET_ATTITUDE_TARGET_DATA {
-    let q = quaternion_from_euler(Euler {
-        roll: elev_deg.to_radians(),
-        pitch: 0.0,
-        yaw: travel_deg.to_radians(),
-    });
-    SET_ATTITUDE_TARGET_DATA {
-        q,
-        target_system: 1,
-        target_component: 1,
-        type_mask: AttitudeTargetTypemask::from_bits_retain(1 | 2 | 4 | 64),
-        ..Default::default()
-    }
+    station::attitude_target(elev_deg.to_radians(), travel_deg.to_radians(), (1, 1), 0)
 }
 
 // ---------------------------------------------------------------- identity
@@ -714,13 +669,7 @@ fn param_values(out: &[(Destination, Outbound)]) -> Vec<(String, f32, u16, u16)>
 }
 
 fn param_set(name: &str, v: f32) -> MavMessage {
-    MavMessage::PARAM_SET(PARAM_SET_DATA {
-        param_value: v,
-        target_system: 1,
-        target_component: 1,
-        param_id: encode_param_id(name).unwrap(),
-        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
-    })
+    station::param_set(encode_param_id(name).unwrap(), v, (1, 1))
 }
 
 #[test]

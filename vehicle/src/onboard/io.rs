@@ -35,6 +35,30 @@ pub struct Setup {
     pub signing: bool,
 }
 
+impl Setup {
+    /// The set-up of a vehicle flown without a rig's realism, as the tests, the benches and
+    /// the fuzz harness build one: system 1/1 with clock 0 at `unix_epoch_us`, `store`'s
+    /// parameters, no stops (held still while disarmed), no plausibility monitor, nothing to
+    /// announce, unsigned. (`heli-vehicle run` fills every field from its profile instead.)
+    pub fn bare(store: ParamStore, persistence: Persistence, unix_epoch_us: u64) -> Setup {
+        Setup {
+            id: Identity {
+                system_id: 1,
+                component_id: 1,
+                unix_epoch_us,
+            },
+            store,
+            persistence,
+            rest_elevation: None,
+            hold_when_disarmed: true,
+            monitor: None,
+            notes: Vec::new(),
+            params_problem: None,
+            signing: false,
+        }
+    }
+}
+
 /// What the driver observed since the last step.
 #[derive(Debug, Clone, Default)]
 pub struct Inputs<'a> {

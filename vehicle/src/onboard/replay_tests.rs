@@ -14,14 +14,12 @@
 use super::*;
 use crate::link::core::LinkCore;
 use crate::link::{Endpoint, LinkConfig};
-use crate::mav::Identity;
 use crate::params::ParamStore;
 use crate::plant::{Plant, SimPlant};
 use crate::run::setup::profile_gains;
-use heli_protocol::angles::{Euler, quaternion_from_euler};
 use heli_protocol::dialect::*;
 use heli_protocol::param_id::encode_param_id;
-use heli_protocol::{Encoder, MavMessage, Outbound};
+use heli_protocol::{Encoder, MavMessage, Outbound, station};
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
@@ -37,39 +35,18 @@ fn gcs_addr() -> SocketAddr {
 }
 
 fn command(command: MavCmd, p: [f32; 3]) -> MavMessage {
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: p[0],
-        param2: p[1],
-        param3: p[2],
-        command,
-        target_system: 1,
-        target_component: 1,
-        ..Default::default()
-    })
+    let params = [p[0], p[1], p[2], 0.0, 0.0, 0.0, 0.0];
+    station::command_long(command, params, (1, 1), 0)
 }
 
 fn setpoint(elev_deg: f64, travel_deg: f64) -> MavMessage {
-    MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
-        q: quaternion_from_euler(Euler {
-            roll: elev_deg.to_radians(),
-            pitch: 0.0,
-            yaw: travel_deg.to_radians(),
-        }),
-        target_system: 1,
-        target_component: 1,
-        type_mask: AttitudeTargetTypemask::from_bits_retain(1 | 2 | 4 | 64),
-        ..Default::default()
-    })
+    let (e, t) = (elev_deg.to_radians(), travel_deg.to_radians());
+    MavMessage::SET_ATTITUDE_TARGET(station::attitude_target(e, t, (1, 1), 0))
 }
 
 fn param_set(name: &str, v: f32) -> MavMessage {
-    MavMessage::PARAM_SET(PARAM_SET_DATA {
-        param_value: v,
-        target_system: 1,
-        target_component: 1,
-        param_id: encode_param_id(name).expect("a parameter name"),
-        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
-    })
+    let id = encode_param_id(name).expect("a parameter name");
+    station::param_set(id, v, (1, 1))
 }
 
 /// What the ground station sends to be handled at tick `k`: a heartbeat each second, and
@@ -131,20 +108,10 @@ impl Rig {
             SimPlant::for_scenario(&profile, &nominal, &heli_sim::HeliParams::default(), seed)
                 .expect("plant");
         let m = plant.measure();
+        let store = ParamStore::new(profile_gains(&profile));
         let setup = Setup {
-            id: Identity {
-                system_id: 1,
-                component_id: 1,
-                unix_epoch_us: EPOCH_US,
-            },
-            store: ParamStore::new(profile_gains(&profile)),
-            persistence: Persistence::File,
-            rest_elevation: None,
-            hold_when_disarmed: true,
-            monitor: None,
             notes: vec!["replayed".into()],
-            params_problem: None,
-            signing: false,
+            ..Setup::bare(store, Persistence::File, EPOCH_US)
         };
         Self {
             core: VehicleCore::new(setup, &m).expect("core"),

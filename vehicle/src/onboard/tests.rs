@@ -3,42 +3,18 @@
 use super::*;
 use crate::control::registry::ControllerKind;
 use crate::link::InboundMessage;
-use crate::mav::Identity;
 use crate::params::ParamStore;
 use heli_protocol::dialect::*;
 use heli_protocol::param_id::encode_param_id;
-use heli_protocol::{MavHeader, MavMessage, Outbound};
+use heli_protocol::{MavMessage, Outbound};
 
 fn core_with(gains: Gains) -> VehicleCore {
-    let setup = Setup {
-        id: Identity {
-            system_id: 1,
-            component_id: 1,
-            unix_epoch_us: 0,
-        },
-        store: ParamStore::new(gains),
-        persistence: Persistence::File,
-        rest_elevation: None,
-        hold_when_disarmed: true,
-        monitor: None,
-        notes: Vec::new(),
-        params_problem: None,
-        signing: false,
-    };
+    let setup = Setup::bare(ParamStore::new(gains), Persistence::File, 0);
     VehicleCore::new(setup, &PlantMeasurement::default()).expect("it2 builds")
 }
 
 fn from_gcs(msg: MavMessage) -> Inbound {
-    Inbound {
-        peer: 1,
-        header: MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        },
-        message: InboundMessage::Known(msg),
-        signed: false,
-    }
+    Inbound::from_ground_station(1, InboundMessage::Known(msg))
 }
 
 fn texts(d: &Decided) -> Vec<String> {
