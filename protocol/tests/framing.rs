@@ -113,6 +113,17 @@ fn frames_strategy() -> impl Strategy<Value = Vec<Vec<u8>>> {
     prop::collection::vec(one, 1..12)
 }
 
+/// How many bytes of `datagram` its parse accounts for (frames and errors).
+fn covered(datagram: &[u8]) -> usize {
+    parse_datagram(datagram)
+        .iter()
+        .map(|r| match r {
+            Ok(f) => f.raw.len(),
+            Err(e) => error_len(e),
+        })
+        .sum()
+}
+
 fn ok_frames(datagram: &[u8]) -> Vec<Frame> {
     parse_datagram(datagram)
         .into_iter()
@@ -125,23 +136,13 @@ proptest! {
 
     #[test]
     fn random_bytes_never_panic_and_are_tiled_exactly(bytes in prop::collection::vec(any::<u8>(), 0..700)) {
-        let parsed = parse_datagram(&bytes);
-        let covered: usize = parsed.iter().map(|r| match r {
-            Ok(f) => f.raw.len(),
-            Err(e) => error_len(e),
-        }).sum();
-        prop_assert_eq!(covered, bytes.len());
+        prop_assert_eq!(covered(&bytes), bytes.len());
     }
 
     #[test]
     fn stx_heavy_bytes_never_panic(bytes in prop::collection::vec(
         prop_oneof![Just(0xFDu8), Just(0xFEu8), Just(0u8), any::<u8>()], 0..700)) {
-        let parsed = parse_datagram(&bytes);
-        let covered: usize = parsed.iter().map(|r| match r {
-            Ok(f) => f.raw.len(),
-            Err(e) => error_len(e),
-        }).sum();
-        prop_assert_eq!(covered, bytes.len());
+        prop_assert_eq!(covered(&bytes), bytes.len());
     }
 
     #[test]

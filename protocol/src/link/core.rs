@@ -133,31 +133,38 @@ type Target = (Option<u8>, Option<u8>);
 
 /// A frame the dialect could not decode that still deserves an answer, with its target ids.
 fn repair(msg_id: u32, frame: &Frame) -> Option<(InboundMessage, Target)> {
+    let payload = frame.payload();
     // A command the dialect cannot decode (unknown MAV_CMD, or an unknown MAV_FRAME in
     // COMMAND_INT) still deserves its COMMAND_ACK: hand over its raw id.
-    if let Some(c) = raw_command_id(msg_id, frame.payload()) {
-        let target = (Some(c.target_system), Some(c.target_component));
-        let message = InboundMessage::UnknownCommand {
-            command: c.command,
-            target_system: c.target_system,
-            target_component: c.target_component,
+    let command = raw_command_id(msg_id, payload).map(|c| {
+        let (target_system, target_component) = (c.target_system, c.target_component);
+        let command = c.command;
+        let m = InboundMessage::UnknownCommand {
+            command,
+            target_system,
+            target_component,
         };
-        return Some((message, target));
-    }
+        (m, (target_system, target_component))
+    });
     // A mission item with an unknown MAV_CMD or MAV_FRAME: the upload it belongs to must be
     // refused with MAV_MISSION_UNSUPPORTED, not left to time out.
-    if let Some(i) = raw_mission_item(msg_id, frame.payload()) {
-        let target = (Some(i.target_system), Some(i.target_component));
-        let message = InboundMessage::UndecodableMissionItem {
-            seq: i.seq,
-            command: i.command,
-            mission_type: i.mission_type,
-        };
-        return Some((message, target));
+    let item = || {
+        raw_mission_item(msg_id, payload).map(|i| {
+            let (seq, command, mission_type) = (i.seq, i.command, i.mission_type);
+            let m = InboundMessage::UndecodableMissionItem {
+                seq,
+                command,
+                mission_type,
+            };
+            (m, (i.target_system, i.target_component))
+        })
+    };
+    if let Some((message, (system, component))) = command.or_else(item) {
+        return Some((message, (Some(system), Some(component))));
     }
     // PARAM_SET / mission requests with an undefined param_type or mission_type still deserve
     // their PARAM_VALUE or MISSION_ACK.
-    let (m, value) = repair_enum(frame.version, msg_id, frame.payload())?;
+    let (m, value) = repair_enum(frame.version, msg_id, payload)?;
     let target = (m.target_system_id(), m.target_component_id());
     Some((InboundMessage::InvalidEnum { message: m, value }, target))
 }

@@ -8,7 +8,7 @@ use crate::mavlink::{self, MavHeader};
 use crate::signing::Verifier;
 use crate::{Encoder, Outbound, SigningKey, parse_datagram};
 
-use super::core::{LinkCore, addressed_to};
+use super::core::{Admitted, LinkCore, addressed_to};
 use super::{Destination, InboundMessage, LinkConfig};
 use crate::endpoint::Endpoint;
 
@@ -47,6 +47,17 @@ fn command(cmd: MavCmd, target_system: u8, target_component: u8) -> MavMessage {
 }
 
 /// A ground station's frame (255/190), signed with `key` if given.
+/// An unsigned ground-station HEARTBEAT (sequence 0) from `from`, on socket `endpoint`.
+fn heartbeat_from(core: &mut LinkCore, endpoint: usize, from: SocketAddr, at: Instant) -> Admitted {
+    core.on_datagram(
+        endpoint,
+        from,
+        &gcs_frame(&heartbeat(), None, 0),
+        at,
+        UNIX_US,
+    )
+}
+
 fn gcs_frame(m: &MavMessage, key: Option<SigningKey>, seq: u8) -> Vec<u8> {
     let mut enc = Encoder::new(255, 190);
     enc.set_signing(key, 0);
@@ -73,13 +84,7 @@ fn addressing_rule() {
 fn heartbeat_makes_a_peer_that_gets_telemetry_with_its_own_sequence() {
     let t0 = Instant::now();
     let mut core = LinkCore::new(&config(None));
-    let r = core.on_datagram(
-        0,
-        addr(5000),
-        &gcs_frame(&heartbeat(), None, 0),
-        t0,
-        UNIX_US,
-    );
+    let r = heartbeat_from(&mut core, 0, addr(5000), t0);
     assert_eq!(r.inbound.len(), 1);
     let peer = r.inbound[0].peer;
     assert!(!r.inbound[0].signed);
@@ -297,13 +302,7 @@ fn received_frames_are_logged_without_signature() {
 fn silent_peers_are_forgotten() {
     let t0 = Instant::now();
     let mut core = LinkCore::new(&config(None));
-    let r = core.on_datagram(
-        0,
-        addr(5000),
-        &gcs_frame(&heartbeat(), None, 0),
-        t0,
-        UNIX_US,
-    );
+    let r = heartbeat_from(&mut core, 0, addr(5000), t0);
     let peer = r.inbound[0].peer;
     core.expire(t0 + Duration::from_secs(9));
     assert!(core.peers().get(peer).is_some());
@@ -360,13 +359,7 @@ fn the_audience_is_whoever_a_message_to_all_would_reach() {
 #[test]
 fn datagrams_on_a_udpout_socket_belong_to_its_target() {
     let mut core = LinkCore::new(&config(None));
-    let r = core.on_datagram(
-        1,
-        addr(14550),
-        &gcs_frame(&heartbeat(), None, 0),
-        Instant::now(),
-        UNIX_US,
-    );
+    let r = heartbeat_from(&mut core, 1, addr(14550), Instant::now());
     assert_eq!(
         r.inbound[0].peer,
         core.peers().target_of(1).expect("udpout target")
@@ -467,21 +460,9 @@ fn frames_of_refused_peers_are_still_logged() {
     let t0 = Instant::now();
     let mut core = LinkCore::new(&config(None));
     for port in 0..super::peers::MAX_PEERS as u16 {
-        core.on_datagram(
-            0,
-            addr(6000 + port),
-            &gcs_frame(&heartbeat(), None, 0),
-            t0,
-            UNIX_US,
-        );
+        heartbeat_from(&mut core, 0, addr(6000 + port), t0);
     }
-    let r = core.on_datagram(
-        0,
-        addr(5999),
-        &gcs_frame(&heartbeat(), None, 0),
-        t0,
-        UNIX_US,
-    );
+    let r = heartbeat_from(&mut core, 0, addr(5999), t0);
     assert!(r.inbound.is_empty(), "the table is full of active peers");
     assert_eq!(core.stats().refused_peers, 1);
     assert_eq!(r.tlog_records, 1, "but the frame is in the log");
