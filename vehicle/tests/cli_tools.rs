@@ -49,6 +49,23 @@ fn heli(args: &[&str], threads: Option<&str>) -> Output {
     c.output().unwrap()
 }
 
+/// `evaluate` of it2 and pid on `scenario` under `profile`, with `more` arguments.
+fn evaluate_it2_and_pid(scenario: &str, profile: &str, more: &[&str]) -> Output {
+    let mut args = vec![
+        "evaluate",
+        "--scenario",
+        scenario,
+        "--controller",
+        "it2",
+        "--controller",
+        "pid",
+        "--profile",
+        profile,
+    ];
+    args.extend_from_slice(more);
+    heli(&args, None)
+}
+
 fn stdout(o: &Output) -> String {
     String::from_utf8(o.stdout.clone()).unwrap()
 }
@@ -61,23 +78,7 @@ fn stderr(o: &Output) -> String {
 fn evaluate_json_is_exactly_one_object_with_the_rows() {
     let dir = TempDir::new("json");
     let s = tiny_scenario(&dir.0);
-    let o = heli(
-        &[
-            "evaluate",
-            "--scenario",
-            &s,
-            "--controller",
-            "it2",
-            "--controller",
-            "pid",
-            "--profile",
-            "paper",
-            "--reference",
-            "paper",
-            "--json",
-        ],
-        None,
-    );
+    let o = evaluate_it2_and_pid(&s, "paper", &["--reference", "paper", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
     assert_eq!(
@@ -105,20 +106,7 @@ fn evaluate_json_is_exactly_one_object_with_the_rows() {
 
 #[test]
 fn evaluate_table_shows_paper_figures_on_the_nominal_paper_rows() {
-    let o = heli(
-        &[
-            "evaluate",
-            "--scenario",
-            "nominal",
-            "--profile",
-            "paper",
-            "--controller",
-            "it2",
-            "--controller",
-            "pid",
-        ],
-        None,
-    );
+    let o = evaluate_it2_and_pid("nominal", "paper", &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
     assert!(text.contains("nominal · paper"), "{text}");
@@ -135,23 +123,7 @@ fn evaluate_out_writes_csv_series_and_png_figures() {
     let dir = TempDir::new("out");
     let s = tiny_scenario(&dir.0);
     let out = dir.0.join("figs");
-    let o = heli(
-        &[
-            "evaluate",
-            "--scenario",
-            &s,
-            "--controller",
-            "it2",
-            "--controller",
-            "pid",
-            "--profile",
-            "rig",
-            "--out",
-            out.to_str().unwrap(),
-            "--json",
-        ],
-        None,
-    );
+    let o = evaluate_it2_and_pid(&s, "rig", &["--out", out.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     serde_json::from_str::<serde_json::Value>(&stdout(&o))
         .expect("stdout stays pure JSON with --out");

@@ -401,10 +401,7 @@ mod tests {
     use crate::model::tx::Transaction;
     use heli_protocol::dialect::COMMAND_ACK_DATA;
 
-    const PEER: Peer = Peer {
-        system: 1,
-        component: 1,
-    };
+    const PEER: Peer = Peer::VEHICLE;
     const RETRY: Retry = Retry {
         interval: 1.0,
         attempts: 3,

@@ -7,10 +7,7 @@ use crate::model::tx::Transaction;
 use heli_protocol::MavFrameEnum;
 use heli_protocol::dialect::{MISSION_REQUEST_DATA, MavCmd};
 
-const PEER: Peer = Peer {
-    system: 1,
-    component: 1,
-};
+const PEER: Peer = Peer::VEHICLE;
 const RETRY: Retry = Retry {
     interval: 1.5,
     attempts: 3,

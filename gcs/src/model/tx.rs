@@ -149,6 +149,15 @@ pub struct Peer {
     pub component: u8,
 }
 
+#[cfg(test)]
+impl Peer {
+    /// The vehicle at the default ids (system 1, component 1): the tests' peer.
+    pub(crate) const VEHICLE: Peer = Peer {
+        system: heli_protocol::ids::VEHICLE_SYSTEM_ID,
+        component: heli_protocol::ids::VEHICLE_COMPONENT_ID,
+    };
+}
+
 /// One request/answer exchange with a vehicle.
 pub trait Transaction: std::fmt::Debug + Send {
     /// What is being asked, for messages ("ARM", "PARAM_SET REF_WN=4").

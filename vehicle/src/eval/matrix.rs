@@ -140,14 +140,7 @@ mod tests {
     fn order_and_values_do_not_depend_on_threads() {
         let mut m = Matrix::paper().unwrap();
         m.scenarios = vec![tiny()];
-        let one = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        let two = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
+        let [one, two] = super::super::one_and_two_threads();
         let a = one.install(|| m.run(&|| {})).unwrap();
         let b = two.install(|| m.run(&|| {})).unwrap();
         assert_eq!(a.len(), m.len());

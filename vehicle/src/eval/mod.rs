@@ -12,3 +12,15 @@ pub(crate) mod tune;
 
 pub use metrics::{Metrics, MetricsConfig};
 pub use run::{RunResult, RunSpec, Sample, run};
+
+/// A pool of one thread and one of two, for the tests that results do not depend on the
+/// thread count.
+#[cfg(test)]
+fn one_and_two_threads() -> [rayon::ThreadPool; 2] {
+    [1, 2].map(|n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .expect("a thread pool")
+    })
+}

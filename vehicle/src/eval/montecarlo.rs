@@ -645,14 +645,7 @@ mod tests {
     #[test]
     fn same_seed_same_results_on_one_or_two_threads() {
         let mc = study(6);
-        let one = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        let two = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
+        let [one, two] = super::super::one_and_two_threads();
         let a = one.install(|| mc.fly(&|| {})).unwrap();
         let b = two.install(|| mc.fly(&|| {})).unwrap();
         let c = two.install(|| mc.fly(&|| {})).unwrap();
