@@ -8,6 +8,7 @@ Mode numbers (HEARTBEAT custom_mode): STANDBY 0, HOLD 1, TRACK 2, MISSION 3, LAN
 import math
 import time
 
+from attitude import quat  # noqa: F401 (tests import it from here)
 from conftest import gcs, send_heartbeat, wait_heartbeat
 from pymavlink import mavutil
 
@@ -91,19 +92,6 @@ def wait_mode(conn, mode, timeout=5.0, armed=None):
         return armed is None or is_armed == armed
 
     return wait_msg(conn, "HEARTBEAT", timeout=timeout, cond=ok)
-
-
-def quat(roll, pitch, yaw):
-    """(w, x, y, z) of ZYX angles in radians."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return [
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ]
 
 
 def send_setpoint(conn, elevation_deg, travel_deg, q=None, mask=ATTITUDE_ONLY, target_system=1,

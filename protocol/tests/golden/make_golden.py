@@ -9,12 +9,13 @@ and a fixed signing timestamp), so re-running the script reproduces the file byt
 Run with the test venv:  MAVLINK20=1 tests/.venv/bin/python protocol/tests/golden/make_golden.py
 """
 
-import math
 import os
 import sys
 
 os.environ["MAVLINK20"] = "1"  # before pymavlink is imported
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "../../../tests"))
+from attitude import quat as quat_from_euler  # noqa: E402 (the tests' own quaternion)
 from pymavlink.dialects.v10 import ardupilotmega as v1  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as v2  # noqa: E402
 
@@ -28,18 +29,6 @@ UNKNOWN_COMMAND = 60123  # not a MAV_CMD of ardupilotmega (checked in golden.rs)
 def link(version, sysid, compid):
     mav = version.MAVLink(None, srcSystem=sysid, srcComponent=compid)
     return mav
-
-
-def quat_from_euler(roll, pitch, yaw):
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return [
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ]
 
 
 def frames():
