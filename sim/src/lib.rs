@@ -11,13 +11,15 @@
 //!   ([`Scenario`]).
 //! - `simulator`: the stepped plant with rotors, stops, disturbances and sensors
 //!   ([`Simulator`]).
-//!
-//! The modules in code font are private: their types are re-exported here, and nothing else
-//! of theirs is used outside the crate.
 //! - [`serve`]: the simulator behind a MAVLink HIL link, in lockstep, with injected faults
 //!   (behind `heli-sim serve`).
 //! - [`replay`]: the open-loop replay of logged rotor commands behind `heli-sim replay`.
+//! - `cli`: the command line of `heli-sim` ([`main`]; the binary's `main.rs` only calls it).
+//!
+//! The modules in code font are private: their types are re-exported here, and nothing else
+//! of theirs is used outside the crate.
 
+mod cli;
 mod error;
 pub mod model;
 mod params;
@@ -28,6 +30,7 @@ pub mod serve;
 mod simulator;
 mod toml_io;
 
+pub use cli::main;
 pub use error::SimError;
 pub use model::{Inputs, State};
 pub use params::HeliParams;
