@@ -4,7 +4,8 @@
 //! The default build is pure: bytes and values in, bytes and values out, time passed as an
 //! argument. Sockets live only behind features: `link` (the UDP link driver both ends use)
 //! and `io` (the HIL transports). The vehicle's state machine and the ground station's model
-//! use the mode, angle and parameter-id helpers.
+//! use the mode, angle and parameter-id helpers. Both ends take the wire contract from here
+//! and define none of their own (message ids are the `mavlink` crate's).
 //!
 //! - [`ids`]: default system/component ids of the vehicle and of ground stations.
 //! - [`mode`]: the flight modes (`custom_mode` numbers and names) and HEARTBEAT `base_mode`.

@@ -1,4 +1,6 @@
-//! `heli-vehicle`: the vehicle side of the 3-DOF helicopter.
+//! `heli-vehicle`: the vehicle side of the 3-DOF helicopter, as a library under a thin binary
+//! (`main.rs` calls [`main`]; the command line and the measuring subcommands' printing are
+//! in `cli`).
 //!
 //! - [`control`]: the pure control library (reference generator, decoupling autopilot, the
 //!   paper's adaptive interval type-2 fuzzy controller and its baselines).
@@ -9,8 +11,9 @@
 //!   sockets, clock or files: it returns the rotor command, the messages to send and
 //!   requests (save the parameters, set the signing key) whose outcome the driver reports
 //!   back.
-//! - [`run`]: `heli-vehicle run`, the thin driver around the core (sockets through [`link`],
-//!   the pacer, the [`plant`], the parameter file).
+//! - [`run`]: `heli-vehicle run`, the thin driver around the core (`run/fly.rs`: sockets
+//!   through [`link`], the pacer, the [`plant`], the parameter file); it decides nothing the
+//!   core could.
 //! - [`eval`]: `evaluate`, `tune`, `montecarlo`. They have no ground station, so they fly
 //!   the core's pilot path alone ([`onboard::fly_period`]) on a set-point schedule, with
 //!   the same metrics accumulator as the vehicle's telemetry; the benches and the HIL
@@ -18,10 +21,19 @@
 //!   record-and-replay test drive the whole core. The controllers' unit tests
 //!   (`control::pid::test_loop`) drive a bare controller on the exact model instead: a test
 //!   of the law, with no sensors, estimator or pilot.
-//! - [`plant`]: the seam to what flies (in-process simulator or a HIL link).
+//! - [`plant`]: the seam to what flies: the [`plant::Plant`] trait, stepped once per control
+//!   period, behind which are the in-process simulator ([`plant::SimPlant`]) or a HIL link
+//!   ([`plant::hil::HilPlant`]: `heli-sim serve` or a hardware bridge, speaking the wire
+//!   contract of `heli_protocol::hil`). Nothing above the seam knows which.
 //! - [`link`]: the UDP MAVLink link, `heli_protocol::link` (shared with the ground station)
 //!   in the vehicle role, plus the vehicle's default endpoints.
 //! - [`health`]: the link's, pacer's and plant's counters as SYS_STATUS and STATUSTEXT.
+//!
+//! Visibility: a module is `pub` only where the benches, the integration tests, the
+//! `pacer-jitter` example or the fuzz harness use it (and inside it only what they use);
+//! everything else is `pub(crate)`, so the compiler reports dead code. Items kept for those
+//! users say so in their docs ([`onboard::Setup::bare`]); accessors only the unit tests read
+//! are `#[cfg(test)]`.
 
 mod cli;
 pub mod control;

@@ -7,7 +7,7 @@
 //! - [`vehicle`]: one vehicle's connection, link quality, telemetry, parameters.
 //! - [`tx`], [`command_tx`], [`param_tx`], [`mission_tx`]: requests with acknowledgement; each
 //!   kind is an `Exchange`, and `tx::Retrying` gives every kind the same retries and timeouts.
-//! - [`requests`]: one-way messages (our heartbeat, setpoints).
+//! - [`requests`]: one-way messages (setpoints; our heartbeat is `heli_protocol::station`'s).
 //! - [`metadata_tx`] and [`param_meta`]: the vehicle's parameter metadata (units, ranges,
 //!   descriptions), downloaded from it over MAVLink FTP (component information).
 
