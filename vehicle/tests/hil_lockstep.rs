@@ -160,9 +160,9 @@ fn a_silent_plant_is_declared_dead_within_the_timeout() {
     assert!(t0.elapsed() < Duration::from_secs(3));
     // Muted from the step that reaches 0.5 s: its answer is the first one lost.
     assert!(
-        (hil.time() - 0.49).abs() < 1e-9,
+        (hil.measure().t - 0.49).abs() < 1e-9,
         "last good sample before the mute: {}",
-        hil.time()
+        hil.measure().t
     );
     assert!(hil.step(0.0, 0.0, DT).is_err(), "the failure is latched");
 }
@@ -194,7 +194,7 @@ fn stale_dropped_and_lossy_links_are_told_apart() {
         hil.step(0.0, 0.0, DT).expect("a lossy link still steps");
     }
     assert!(hil.stats().resends > 10, "{:?}", hil.stats());
-    assert!((hil.time() - 1.0).abs() < 1e-9);
+    assert!((hil.measure().t - 1.0).abs() < 1e-9);
 }
 
 #[test]

@@ -219,8 +219,4 @@ impl Plant for HilPlant {
     fn measure(&mut self) -> PlantMeasurement {
         self.last
     }
-
-    fn time(&self) -> f64 {
-        self.last.t
-    }
 }

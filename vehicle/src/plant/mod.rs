@@ -90,8 +90,6 @@ pub trait Plant: Send {
     fn set_armed(&mut self, _armed: bool) {}
     /// Read the sensors.
     fn measure(&mut self) -> PlantMeasurement;
-    /// Plant time, s.
-    fn time(&self) -> f64;
     /// Commands refused so far (for SYS_STATUS and STATUSTEXT); none by default.
     fn faults(&self) -> PlantFaults {
         PlantFaults::default()
@@ -150,10 +148,6 @@ impl Plant for SimPlant {
             angles: m.angles,
             rates: m.rates,
         }
-    }
-
-    fn time(&self) -> f64 {
-        self.sim.time()
     }
 
     fn faults(&self) -> PlantFaults {
