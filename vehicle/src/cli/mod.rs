@@ -3,6 +3,7 @@
 //! drivers that parse arguments, call [`crate::eval`] and print. Human output goes to stdout,
 //! except with `--json`, where stdout carries exactly one JSON document; progress bars go to
 //! stderr and only when it is a terminal. The binary's `main.rs` only calls [`main`].
+
 mod controllers;
 mod evaluate;
 mod montecarlo;
@@ -11,12 +12,11 @@ mod tune;
 use crate::control::registry::Gains;
 use crate::eval::matrix::gains_for;
 use anyhow::Context as _;
+use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal as _;
 use std::path::Path;
 use std::process::ExitCode;
-
-use clap::{Parser, Subcommand};
 
 /// The 3-DOF helicopter's vehicle side: autopilot and measuring tools.
 #[derive(Debug, Parser)]
