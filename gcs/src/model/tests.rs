@@ -22,6 +22,19 @@ fn vehicle_heartbeat(mode: FlightMode, armed: bool) -> MavMessage {
     })
 }
 
+/// A ground station that has heard one disarmed STANDBY heartbeat from each of `systems`.
+fn hearing(systems: &[u8]) -> Gcs {
+    let mut g = Gcs::new(GcsConfig::default(), 0.0);
+    for &s in systems {
+        g.receive(
+            &header(s, 0),
+            &vehicle_heartbeat(FlightMode::Standby, false),
+            0.0,
+        );
+    }
+    g
+}
+
 fn ack(command: MavCmd, result: MavResult, to_sys: u8) -> MavMessage {
     MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
         command,
@@ -71,12 +84,7 @@ fn heartbeat_at_one_hertz_with_our_identity() {
 
 #[test]
 fn fleet_by_system_id_ignores_ground_stations_and_ourselves() {
-    let mut g = Gcs::new(GcsConfig::default(), 0.0);
-    g.receive(
-        &header(1, 0),
-        &vehicle_heartbeat(FlightMode::Standby, false),
-        0.0,
-    );
+    let mut g = hearing(&[1]);
     g.receive(
         &header(2, 0),
         &vehicle_heartbeat(FlightMode::Hold, true),
@@ -113,12 +121,7 @@ fn fleet_by_system_id_ignores_ground_stations_and_ourselves() {
 
 #[test]
 fn packet_loss_from_sequence_numbers() {
-    let mut g = Gcs::new(GcsConfig::default(), 0.0);
-    g.receive(
-        &header(1, 0),
-        &vehicle_heartbeat(FlightMode::Standby, false),
-        0.0,
-    );
+    let mut g = hearing(&[1]);
     let att = MavMessage::ATTITUDE(ATTITUDE_DATA::default());
     for seq in [1u8, 2, 4, 5, 8] {
         g.receive(&header(1, seq), &att, 0.1);
@@ -158,12 +161,7 @@ fn frames_refused_by_signing_count_for_a_known_vehicle_and_never_introduce_one()
 
 #[test]
 fn command_refusal_carries_the_vehicles_reason() {
-    let mut g = Gcs::new(GcsConfig::default(), 0.0);
-    g.receive(
-        &header(1, 0),
-        &vehicle_heartbeat(FlightMode::Standby, false),
-        0.0,
-    );
+    let mut g = hearing(&[1]);
     let id = g.set_mode(1, FlightMode::Track, 0.5);
     let sent = g.take_outgoing();
     match sent.as_slice() {
@@ -205,14 +203,7 @@ fn command_refusal_carries_the_vehicles_reason() {
 
 #[test]
 fn acks_from_the_wrong_vehicle_do_not_count_and_silence_times_out() {
-    let mut g = Gcs::new(GcsConfig::default(), 0.0);
-    for s in [1, 2] {
-        g.receive(
-            &header(s, 0),
-            &vehicle_heartbeat(FlightMode::Standby, false),
-            0.0,
-        );
-    }
+    let mut g = hearing(&[1, 2]);
     let id = g.arm(1, true, false, 0.0);
     let yes = ack(
         MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
@@ -241,14 +232,7 @@ fn acks_from_the_wrong_vehicle_do_not_count_and_silence_times_out() {
 
 #[test]
 fn one_mission_transfer_at_a_time_per_vehicle() {
-    let mut g = Gcs::new(GcsConfig::default(), 0.0);
-    for s in [1, 2] {
-        g.receive(
-            &header(s, 0),
-            &vehicle_heartbeat(FlightMode::Standby, false),
-            0.0,
-        );
-    }
+    let mut g = hearing(&[1, 2]);
     let a = g.mission_download(1, 0.0);
     let b = g.mission_clear(1, 0.0);
     let c = g.mission_clear(2, 0.0);
@@ -261,12 +245,7 @@ fn one_mission_transfer_at_a_time_per_vehicle() {
 
 #[test]
 fn params_heard_fill_the_vehicle_table_and_set_confirms() {
-    let mut g = Gcs::new(GcsConfig::default(), 0.0);
-    g.receive(
-        &header(1, 0),
-        &vehicle_heartbeat(FlightMode::Standby, false),
-        0.0,
-    );
+    let mut g = hearing(&[1]);
     let id = g.param_set(1, "REF_WN", 4.0, 0.0).expect("name");
     assert!(g.param_set(1, "NAME_LONGER_THAN_16", 1.0, 0.0).is_err());
     let value = MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
@@ -285,12 +264,7 @@ fn params_heard_fill_the_vehicle_table_and_set_confirms() {
 
 #[test]
 fn chunked_statustext_is_joined() {
-    let mut g = Gcs::new(GcsConfig::default(), 0.0);
-    g.receive(
-        &header(1, 0),
-        &vehicle_heartbeat(FlightMode::Standby, false),
-        0.0,
-    );
+    let mut g = hearing(&[1]);
     let chunk = |seq: u8, t: &str| {
         MavMessage::STATUSTEXT(STATUSTEXT_DATA {
             severity: MavSeverity::MAV_SEVERITY_INFO,
