@@ -354,41 +354,26 @@ mod tests {
             0.0,
         );
         assert_eq!(t.rotors, Some([1.25, 1.5]));
-        let mut data = [0.0f32; 58];
-        data[..3].copy_from_slice(&[0.5, -0.25, 0.125]);
-        t.update(
-            &MavMessage::DEBUG_FLOAT_ARRAY(DEBUG_FLOAT_ARRAY_DATA {
+        // Chunk `array_id` of the weights, as the vehicle sends it.
+        let weights_chunk = |array_id, data| {
+            MavMessage::DEBUG_FLOAT_ARRAY(DEBUG_FLOAT_ARRAY_DATA {
                 time_usec: 0,
-                array_id: 2,
+                array_id,
                 name: "WEIGHTS".into(),
                 data,
-            }),
-            0.0,
-        );
+            })
+        };
+        let mut data = [0.0f32; 58];
+        data[..3].copy_from_slice(&[0.5, -0.25, 0.125]);
+        t.update(&weights_chunk(2, data), 0.0);
         assert_eq!(t.weights.len(), 116);
         assert_eq!(t.weights_trimmed().len(), 61);
         assert_eq!(t.weights[58], 0.5);
-        t.update(
-            &MavMessage::DEBUG_FLOAT_ARRAY(DEBUG_FLOAT_ARRAY_DATA {
-                time_usec: 0,
-                array_id: u16::MAX,
-                name: "WEIGHTS".into(),
-                data,
-            }),
-            0.0,
-        );
+        t.update(&weights_chunk(u16::MAX, data), 0.0);
         assert_eq!(t.weights.len(), 116, "hostile array ids are ignored");
         // A weight back at exactly zero still counts.
         data[2] = 0.0;
-        t.update(
-            &MavMessage::DEBUG_FLOAT_ARRAY(DEBUG_FLOAT_ARRAY_DATA {
-                time_usec: 0,
-                array_id: 2,
-                name: "WEIGHTS".into(),
-                data,
-            }),
-            0.0,
-        );
+        t.update(&weights_chunk(2, data), 0.0);
         assert_eq!(t.weights_trimmed().len(), 61);
         t.update(
             &MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
