@@ -67,7 +67,9 @@ pub fn guarded_collective(v1: f64, v1_min: f64, sign: f64) -> f64 {
 }
 
 /// Eq. (5): u1 = S · √(v1² + v2² / cos² ε), S = `sign`, for the guarded v1 of
-/// [`guarded_collective`] and cos ε ≥ `cos_min`.
+/// [`guarded_collective`] and cos ε ≥ `cos_min`. (Test-only: the autopilot computes cos ε
+/// once per tick and uses the `_at` forms; the tests check the equations in this shape.)
+#[cfg(test)]
 pub fn total_thrust(v1: f64, v2: f64, elevation: f64, sign: f64, cfg: &AutopilotConfig) -> f64 {
     thrust_at(v1, v2, guarded_cos(elevation, cfg), sign, cfg)
 }
@@ -91,7 +93,8 @@ fn thrust_at(v1: f64, v2: f64, c: f64, sign: f64, cfg: &AutopilotConfig) -> f64 
 /// needs net downward force, or a hard descent) θ* has the sign opposite to v2, since the
 /// tilted thrust then points down; flooring v1 at a positive value there (as this function
 /// once did) kept θ* with v2's sign while u1 < 0 and so produced −v2: positive feedback on
-/// travel.
+/// travel. (Test-only, as [`total_thrust`].)
+#[cfg(test)]
 pub fn unlimited_pitch_command(
     v1: f64,
     v2: f64,
@@ -107,7 +110,8 @@ fn pitch_at(v1: f64, v2: f64, c: f64, sign: f64, cfg: &AutopilotConfig) -> f64 {
     (v2 / (guarded_collective(v1, cfg.v1_min, sign) * c)).atan()
 }
 
-/// Eq. (6) limited to ±`pitch_limit` (see [`unlimited_pitch_command`]).
+/// Eq. (6) limited to ±`pitch_limit` (see [`unlimited_pitch_command`]; test-only).
+#[cfg(test)]
 pub fn pitch_command(v1: f64, v2: f64, elevation: f64, sign: f64, cfg: &AutopilotConfig) -> f64 {
     unlimited_pitch_command(v1, v2, elevation, sign, cfg).clamp(-cfg.pitch_limit, cfg.pitch_limit)
 }
@@ -155,6 +159,9 @@ pub struct Allocation {
 /// - v2: the pitch-command limit (|v2| realised smaller) and the collective's rotor limits
 ///   seen through sgn θ* (v2 = cos ε sin θ* u1);
 /// - u2: the differential's rotor limits.
+///
+/// Test-only, as [`total_thrust`]: [`Decoupled`] calls `allocate_at`.
+#[cfg(test)]
 pub fn allocate(
     [v1, v2, u2]: [f64; 3],
     elevation: f64,
