@@ -127,11 +127,6 @@ impl Pilot {
         self.reference.output()
     }
 
-    /// The last output.
-    pub fn last_output(&self) -> &Output {
-        &self.last
-    }
-
     /// The rates the controller saw last (measured or estimated).
     pub fn last_observation(&self) -> &Observation {
         &self.last_obs
@@ -160,11 +155,6 @@ impl Pilot {
         Ok(())
     }
 
-    /// The gains in use.
-    pub fn gains(&self) -> &Gains {
-        &self.gains
-    }
-
     /// Start again at rest at the measured attitude (after landing, on arming).
     pub fn reset(&mut self, m: &PlantMeasurement) {
         self.controller.reset();
@@ -180,7 +170,8 @@ impl Pilot {
         };
     }
 
-    /// The active controller.
+    /// The active controller (the tests' view of a switch).
+    #[cfg(test)]
     pub fn controller(&self) -> ControllerKind {
         self.kind
     }

@@ -288,21 +288,14 @@ impl Default for ReferenceConfig {
 }
 
 impl ReferenceConfig {
-    /// The paper's reference: the unlimited critically damped filter at `omega_n`.
+    /// The paper's reference: the unlimited critically damped filter at `omega_n` (for the
+    /// controllers' unit tests).
+    #[cfg(test)]
     pub fn paper(omega_n: f64) -> Self {
         Self {
             omega_n,
             limits: None,
             hover: Default::default(),
-        }
-    }
-
-    /// "paper (ω_n = 5)" or "flight": which reference this is, for tables and logs.
-    pub fn label(&self) -> &'static str {
-        if self.limits.is_some() {
-            "flight"
-        } else {
-            "paper"
         }
     }
 }

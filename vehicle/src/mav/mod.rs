@@ -214,7 +214,8 @@ impl ProtocolMachine {
         self.flight.target
     }
 
-    /// The stored mission.
+    /// The stored mission (the tests' view of it).
+    #[cfg(test)]
     pub fn missions(&self) -> &mission::Missions {
         &self.missions
     }

@@ -153,7 +153,8 @@ impl VehicleCore {
         &self.protocol
     }
 
-    /// The pilot (read-only).
+    /// The pilot (read-only; the tests' view of it).
+    #[cfg(test)]
     pub fn pilot(&self) -> &Pilot {
         &self.pilot
     }
@@ -161,11 +162,6 @@ impl VehicleCore {
     /// The parameters in force, as the file stores them.
     pub fn param_values(&self) -> BTreeMap<String, f64> {
         self.protocol.params().to_map()
-    }
-
-    /// Why the plant cannot be flown, once it failed.
-    pub fn plant_fault(&self) -> Option<&str> {
-        self.plant_fault.as_deref()
     }
 
     fn snapshot(&self) -> Snapshot {

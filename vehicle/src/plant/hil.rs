@@ -99,11 +99,6 @@ impl HilPlant {
         }
     }
 
-    /// The latched failure, if any.
-    pub fn failure(&self) -> Option<&PlantError> {
-        self.failed.as_ref()
-    }
-
     fn command(&self, time_usec: u64, front: f64, back: f64) -> HilCommand {
         HilCommand {
             time_usec,

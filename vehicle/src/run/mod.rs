@@ -11,6 +11,7 @@ pub mod setup;
 
 use crate::control::registry::ControllerKind;
 use crate::link::Endpoint;
+use crate::plant::hil::DEFAULT_TIMEOUT;
 use pacer::Speed;
 use std::path::PathBuf;
 
@@ -57,7 +58,7 @@ pub struct Args {
     pub plant: PlantChoice,
     /// HIL plant: declare the link dead (or the data stale) after this many ms of wall time
     /// without a valid answer (20–10000)
-    #[arg(long, default_value_t = 250, value_name = "MS", value_parser = clap::value_parser!(u64).range(20..=10000))]
+    #[arg(long, default_value_t = DEFAULT_TIMEOUT.as_millis() as u64, value_name = "MS", value_parser = clap::value_parser!(u64).range(20..=10000))]
     pub plant_timeout: u64,
 }
 

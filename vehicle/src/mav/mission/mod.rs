@@ -141,7 +141,8 @@ impl Missions {
         self.id
     }
 
-    /// Whether an upload is in progress.
+    /// Whether an upload is in progress (the tests' view of it).
+    #[cfg(test)]
     pub fn uploading(&self) -> bool {
         self.upload.is_some()
     }
