@@ -128,7 +128,8 @@ impl HoverEstimate {
         self.nominal
     }
 
-    /// Whether lift-off has been seen (samples are being taken).
+    /// Whether lift-off has been seen (samples are being taken; the tests' view of the gate).
+    #[cfg(test)]
     pub fn airborne(&self) -> bool {
         self.airborne
     }
