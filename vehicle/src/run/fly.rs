@@ -201,16 +201,17 @@ pub async fn fly(
             }
             None => {
                 // Lockstep: every LOCKSTEP_POLL_TICKS ticks, let the network run once (and
-                // look for a shutdown), then serve whatever has arrived.
+                // look for a shutdown), then serve whatever has arrived (the reader tasks
+                // only run while this loop yields, so nothing arrives in between).
                 if ticks.is_multiple_of(LOCKSTEP_POLL_TICKS) {
                     tokio::select! {
                         biased;
                         _ = &mut shutdown => break 'run,
                         _ = tokio::task::yield_now() => {}
                     }
-                }
-                while let Some(inbound) = f.link.try_recv() {
-                    f.inbound(&inbound, now + dt).await;
+                    while let Some(inbound) = f.link.try_recv() {
+                        f.inbound(&inbound, now + dt).await;
+                    }
                 }
             }
         }
