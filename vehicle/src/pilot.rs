@@ -93,10 +93,24 @@ impl Pilot {
     /// reference's limits for the next period (docs/control.md §2; no effect on the paper's
     /// reference or with the adaptation off).
     fn adapt_reference(&mut self, elevation: f64, reference: &Reference, out: &Output, dt: f64) {
+        if self.gains.reference.limits.is_none() {
+            return;
+        }
+        let h = self.hover.update(elevation, reference, out, dt);
+        self.apply_hover(h);
+    }
+
+    /// Scale the flight reference's configured limits for the hover thrust `h` (for the
+    /// nominal one when the adaptation is off), unless that is what they already are.
+    fn apply_hover(&mut self, h: f64) {
         let Some(base) = self.gains.reference.limits else {
             return;
         };
-        let h = self.hover.update(elevation, reference, out, dt);
+        let h = if self.gains.reference.hover.enabled() {
+            h
+        } else {
+            self.hover.nominal()
+        };
         if (h - self.hover_applied).abs() > 1e-12 * self.hover.nominal() {
             let l = base.scaled_for_hover(
                 h,
@@ -148,10 +162,12 @@ impl Pilot {
         self.controller = next;
         self.reference.set_config(&gains.reference);
         self.hover.set_config(gains.reference.hover);
-        // The new configured limits, scaled again for the present estimate on the next tick.
+        // The new configured limits, scaled at once for the present estimate (or left
+        // nominal when the adaptation was just turned off).
         self.hover_applied = self.hover.nominal();
         self.estimator = RateEstimator::new(gains.estimator);
         self.gains = gains;
+        self.apply_hover(self.hover.estimate());
         Ok(())
     }
 

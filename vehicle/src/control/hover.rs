@@ -76,6 +76,35 @@ impl Default for HoverConfig {
 }
 
 impl HoverConfig {
+    /// Every value finite, τ, τ_max, the lift-off and the gate ≥ 0, 0 < low ≤ 1 ≤ high.
+    pub fn validate(&self) -> Result<(), String> {
+        let (lo, hi) = self.bounds;
+        let finite = [
+            self.tau,
+            self.tau_max,
+            self.lift_off,
+            self.error_gate,
+            lo,
+            hi,
+        ]
+        .iter()
+        .all(|x| x.is_finite());
+        if !finite {
+            return Err(format!(
+                "reference.hover: every value must be finite: {self:?}"
+            ));
+        }
+        if self.tau < 0.0 || self.tau_max < 0.0 || self.lift_off < 0.0 || self.error_gate < 0.0 {
+            return Err("reference.hover: tau, tau_max, lift_off, error_gate must be >= 0".into());
+        }
+        if !(lo > 0.0 && lo <= 1.0 && hi >= 1.0) {
+            return Err(format!(
+                "reference.hover.bounds must satisfy 0 < low <= 1 <= high, got ({lo}, {hi})"
+            ));
+        }
+        Ok(())
+    }
+
     /// Whether the estimate adapts the reference at all.
     pub fn enabled(&self) -> bool {
         self.tau > 0.0 && self.tau.is_finite()
@@ -167,7 +196,8 @@ impl HoverEstimate {
             let a = 1.0 - (-dt / tau).exp();
             let (lo, hi) = self.cfg.bounds;
             let next = self.estimate + a * (sample - self.estimate);
-            self.estimate = next.clamp(lo * self.nominal, hi * self.nominal);
+            // max/min, not clamp: an unvalidated configuration must not panic in flight.
+            self.estimate = next.max(lo * self.nominal).min(hi * self.nominal);
         }
         self.estimate
     }
@@ -317,6 +347,43 @@ mod tests {
         let mut off =
             HoverEstimate::of_model(HoverConfig { tau: 0.0, ..cfg }, &HeliParams::default(), 0.0);
         assert_eq!(fly(&mut off, 0.1, &holding(1.0), 5.0), nominal);
+    }
+
+    #[test]
+    fn a_hover_configuration_that_would_panic_or_switch_off_silently_is_refused() {
+        assert!(HoverConfig::default().validate().is_ok());
+        let bad = [
+            HoverConfig {
+                bounds: (2.0, 0.1),
+                ..Default::default()
+            },
+            HoverConfig {
+                bounds: (0.0, 2.0),
+                ..Default::default()
+            },
+            HoverConfig {
+                bounds: (f64::NAN, 2.0),
+                ..Default::default()
+            },
+            HoverConfig {
+                lift_off: f64::NAN,
+                ..Default::default()
+            },
+            HoverConfig {
+                error_gate: -1.0,
+                ..Default::default()
+            },
+            HoverConfig {
+                tau: f64::INFINITY,
+                ..Default::default()
+            },
+        ];
+        for cfg in bad {
+            assert!(cfg.validate().is_err(), "{cfg:?}");
+        }
+        let text = "[reference.hover]\nbounds = [2.0, 0.1]\n";
+        let err = crate::control::registry::Gains::from_toml_str(text).unwrap_err();
+        assert!(err.contains("bounds"), "{err}");
     }
 
     #[test]

@@ -96,6 +96,8 @@ fn sqrt_controller(error: f64, k: f64, limit: f64) -> f64 {
 pub struct LimitedShaper {
     omega: f64,
     acc_max: f64,
+    /// Largest braking a lowered limit may use (see [`Self::step`]).
+    brake_max: f64,
     omega_jerk: f64,
     /// Stage 1: position and velocity of the acceleration-limited path.
     path: (f64, f64),
@@ -119,6 +121,7 @@ impl LimitedShaper {
         Self {
             omega,
             acc_max,
+            brake_max: acc_max,
             omega_jerk: jerk_max / (JERK_SHARE * acc_max),
             path: (initial, 0.0),
             pos: initial,
@@ -140,6 +143,9 @@ impl LimitedShaper {
     /// New limits from the next step on, keeping the state (both stages' positions, rates
     /// and the output's acceleration): for limits that change gradually in flight.
     pub fn set_limits(&mut self, acc_max: f64, jerk_max: f64) {
+        // The braking after a lowered limit may use up to the largest limit since the path
+        // last needed no such braking (the limit the path was planned with).
+        self.brake_max = self.brake_max.max(acc_max);
         self.acc_max = acc_max;
         self.omega_jerk = jerk_max / (JERK_SHARE * acc_max);
     }
@@ -153,13 +159,18 @@ impl LimitedShaper {
         let mut acc = (2.0 * w * (vel_cmd - v0)).clamp(-a, a);
         // After the limit was lowered in flight ([`Self::set_limits`]) the path may move faster
         // than the new limit can stop it at the set-point: it then brakes with what stopping
-        // there needs, v²/(2|e|) (at most what the earlier limit's braking curve allowed), so
-        // the reference does not overshoot. With fixed limits this never acts (v² ≤ 2a|e|).
-        if v0 * error > 0.0 {
-            let need = v0 * v0 / (2.0 * error.abs());
-            if need > a {
-                acc = -v0.signum() * need;
-            }
+        // there needs, v²/(2|e|), capped at the earlier limit (`brake_max`), so the reference
+        // does not overshoot. With fixed limits `brake_max` is the limit: a new target inside
+        // the stopping distance is braked for at ±a and overshot, never more than |a|.
+        let need = if v0 * error > 0.0 {
+            v0 * v0 / (2.0 * error.abs())
+        } else {
+            0.0
+        };
+        if need > a {
+            acc = -v0.signum() * need.min(self.brake_max);
+        } else {
+            self.brake_max = a;
         }
         let x1 = x0 + v0 * dt + acc * dt * dt / 2.0;
         self.path = (x1, v0 + acc * dt);
@@ -537,6 +548,35 @@ mod tests {
                     );
                 }
                 assert!((last.pos - 1.0).abs() < 1e-6, "{at} {share}: {last:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_target_moved_inside_the_stopping_distance_keeps_the_acceleration_limit() {
+        // With fixed limits, a new set-point ahead of the moving path but closer than it can
+        // stop (a TRACK set-point, the next mission item) is braked for at the limit and
+        // overshot: the acceleration limit holds, the lowered-limit braking does not act.
+        for (acc, jerk) in [(3.1, 7.5), (1.03, 0.95)] {
+            for (at, ahead) in [(60, 0.05), (100, 0.1), (150, 0.02)] {
+                let mut f = LimitedShaper::new(5.0, acc, jerk, 0.0);
+                f.target = 3.0;
+                let mut last = f.output();
+                for k in 0..4000 {
+                    if k == at {
+                        f.target = f.path.0 + ahead * f.path.1.signum();
+                    }
+                    let out = f.step(0.01);
+                    assert!(
+                        out.acc.abs() <= acc * (1.0 + 1e-9),
+                        "{acc} {at} {k}: {out:?}"
+                    );
+                    // Reversing the path's acceleration (+a to −a) is a step of 2a into the
+                    // jerk stage, which is sized for steps of a: up to twice the jerk limit.
+                    assert!((out.acc - last.acc).abs() <= 2.0 * jerk * 0.01 * (1.0 + 1e-9));
+                    last = out;
+                }
+                assert!((last.pos - f.target).abs() < 1e-6, "{acc} {at}: {last:?}");
             }
         }
     }

@@ -93,7 +93,11 @@ impl Gains {
 
     /// Parse a gains file's text.
     pub fn from_toml_str(text: &str) -> Result<Self, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
+        let gains: Self = toml::from_str(text).map_err(|e| e.to_string())?;
+        // The shared sections are checked here; each controller's gains when it is built.
+        gains.reference.hover.validate()?;
+        gains.estimator.validate()?;
+        Ok(gains)
     }
 
     /// Read a gains file.

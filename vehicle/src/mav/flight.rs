@@ -137,7 +137,7 @@ impl ProtocolMachine {
         self.effects.push(Effect::Arm);
         self.tell(MavSeverity::MAV_SEVERITY_NOTICE, "armed");
         // Arming is the user asking for HOLD (CURRENT_MODE.intended_custom_mode).
-        self.flight.intended = FlightMode::Hold;
+        self.intend(FlightMode::Hold);
         self.enter(FlightMode::Hold, snap, None);
         Ok(())
     }
@@ -158,7 +158,7 @@ impl ProtocolMachine {
             m => Err(denied(format!("DISARM refused in {m}: use LAND"))),
         };
         if result.is_ok() {
-            self.flight.intended = FlightMode::Standby;
+            self.intend(FlightMode::Standby);
         }
         result
     }
@@ -192,7 +192,7 @@ impl ProtocolMachine {
         snap: &Snapshot,
     ) -> Result<(), Refusal> {
         if mode == self.flight.mode {
-            self.flight.intended = mode;
+            self.intend(mode);
             return Ok(());
         }
         match mode {
@@ -203,7 +203,7 @@ impl ProtocolMachine {
             }
             _ => {}
         }
-        self.flight.intended = mode;
+        self.intend(mode);
         self.enter(mode, snap, None);
         Ok(())
     }
@@ -222,7 +222,7 @@ impl ProtocolMachine {
                 "MISSION_START refused: item {first} of {n}"
             )));
         }
-        self.flight.intended = FlightMode::Mission;
+        self.intend(FlightMode::Mission);
         self.switch(FlightMode::Mission);
         let ev = self.runner.start(self.missions.items(), first, self.now);
         self.run_events(ev, snap);
@@ -252,6 +252,15 @@ impl ProtocolMachine {
     }
 
     /// Record a mode change and announce it.
+    /// Record the mode a user asked for (CURRENT_MODE.intended_custom_mode); a change goes
+    /// out at once, as a mode change does.
+    fn intend(&mut self, mode: FlightMode) {
+        if self.flight.intended != mode {
+            self.flight.intended = mode;
+            self.streams.trigger(id::CURRENT_MODE, self.now);
+        }
+    }
+
     fn switch(&mut self, mode: FlightMode) {
         if self.flight.mode == mode {
             return;
@@ -353,6 +362,10 @@ impl ProtocolMachine {
         if landed {
             let since = *self.flight.settled_since.get_or_insert(self.now);
             if self.now - since >= LAND_SETTLE - 1e-9 {
+                // A LAND the user asked for ended as asked: STANDBY is what they wanted.
+                if self.flight.intended == FlightMode::Land {
+                    self.intend(FlightMode::Standby);
+                }
                 self.disarm_now("landed: disarmed");
             }
         } else {
@@ -405,6 +418,10 @@ impl ProtocolMachine {
                     self.tell(MavSeverity::MAV_SEVERITY_INFO, "mission complete: HOLD");
                     self.streams.trigger(id::MISSION_CURRENT, self.now);
                     if self.flight.mode == FlightMode::Mission {
+                        // The mission the user asked for ended as missions do: in HOLD.
+                        if self.flight.intended == FlightMode::Mission {
+                            self.intend(FlightMode::Hold);
+                        }
                         let keep = self.flight.target;
                         self.enter(FlightMode::Hold, snap, Some(keep));
                     }

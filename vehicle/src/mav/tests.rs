@@ -1182,3 +1182,28 @@ fn current_mode_intended_follows_the_users_arm_and_disarm_not_a_failsafe() {
     assert_eq!(h.v.mode(), FlightMode::Standby);
     assert_eq!(h.v.flight.intended, FlightMode::Track);
 }
+
+#[test]
+fn current_mode_intended_follows_a_mission_and_a_land_that_end_as_asked() {
+    // A completed mission (HOLD) and a user's LAND that lands (STANDBY) are normal endings:
+    // intended must follow, or a ground station reads them as failsafes.
+    let mut h = H::new();
+    let items = [item(0, 2.0, 10.0, 0.0)];
+    assert_eq!(
+        upload(&mut h, &items),
+        MavMissionResult::MAV_MISSION_ACCEPTED
+    );
+    h.arm();
+    assert_eq!(
+        h.cmd(MavCmd::MAV_CMD_MISSION_START, p1(0.0), 0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(h.v.flight.intended, FlightMode::Mission);
+    h.run(3.0, true);
+    assert_eq!(h.v.mode(), FlightMode::Hold);
+    assert_eq!(h.v.flight.intended, FlightMode::Hold);
+    assert_eq!(h.mode(FlightMode::Land), MavResult::MAV_RESULT_ACCEPTED);
+    h.run(1.5, true);
+    assert_eq!(h.v.mode(), FlightMode::Standby);
+    assert_eq!(h.v.flight.intended, FlightMode::Standby);
+}
