@@ -6,7 +6,7 @@
 
 use crate::control::estimator::RateEstimator;
 use crate::control::hover::HoverEstimate;
-use crate::control::reference::ReferenceGenerator;
+use crate::control::reference::{FlightLimits, ReferenceGenerator};
 use crate::control::registry::{self, ControllerKind, Gains, RegistryError};
 use crate::control::{Controller, Observation, Output, Reference};
 use crate::plant::PlantMeasurement;
@@ -20,6 +20,9 @@ pub struct Pilot {
     hover: HoverEstimate,
     /// The estimate the reference's limits were last scaled for, N.
     hover_applied: f64,
+    /// [`FlightLimits::derive_at`] the nominal hover thrust with these gains' autopilot
+    /// limits: the base the in-flight scaling divides by, derived once per set of gains.
+    hover_base: FlightLimits,
     kind: ControllerKind,
     controller: Box<dyn Controller>,
     last: Output,
@@ -45,11 +48,12 @@ impl Pilot {
     ) -> Result<Self, RegistryError> {
         let c = registry::build(kind, &gains)?;
         let (eps, psi) = (first.angles[0], first.angles[2]);
-        let hover = HoverEstimate::of_model(gains.reference.hover, &nominal_model(), eps);
+        let hover = HoverEstimate::of_model(gains.reference.hover, &NOMINAL_MODEL, eps);
         Ok(Self {
             estimator: RateEstimator::new(gains.estimator),
             reference: ReferenceGenerator::new(&gains.reference, eps, psi),
             hover_applied: hover.nominal(),
+            hover_base: hover_base(&gains, hover.nominal()),
             hover,
             kind,
             controller: c,
@@ -112,12 +116,13 @@ impl Pilot {
             self.hover.nominal()
         };
         if (h - self.hover_applied).abs() > 1e-12 * self.hover.nominal() {
-            let l = base.scaled_for_hover(
-                h,
-                self.hover.nominal(),
-                &nominal_model(),
-                &self.gains.autopilot,
-            );
+            // As FlightLimits::scaled_for_hover, with the nominal derivation cached.
+            let l = if h.is_finite() {
+                let at = FlightLimits::derive_at(&NOMINAL_MODEL, &self.gains.autopilot, 0.0, h);
+                base.scaled_between(&at, &self.hover_base)
+            } else {
+                base
+            };
             self.reference.set_limits(&l);
             self.hover_applied = h;
         }
@@ -166,6 +171,7 @@ impl Pilot {
         // nominal when the adaptation was just turned off).
         self.hover_applied = self.hover.nominal();
         self.estimator = RateEstimator::new(gains.estimator);
+        self.hover_base = hover_base(&gains, self.hover.nominal());
         self.gains = gains;
         self.apply_hover(self.hover.estimate());
         Ok(())
@@ -199,6 +205,10 @@ impl Pilot {
 }
 
 /// The model the vehicle knows (Table 1's): the flight reference's limits are derived on it.
-fn nominal_model() -> heli_sim::HeliParams {
-    heli_sim::HeliParams::default()
+static NOMINAL_MODEL: std::sync::LazyLock<heli_sim::HeliParams> =
+    std::sync::LazyLock::new(heli_sim::HeliParams::default);
+
+/// The flight limits at the nominal hover thrust `nominal` with `gains`' autopilot limits.
+fn hover_base(gains: &Gains, nominal: f64) -> FlightLimits {
+    FlightLimits::derive_at(&NOMINAL_MODEL, &gains.autopilot, 0.0, nominal)
 }

@@ -219,8 +219,15 @@ impl FlightLimits {
         if !hover.is_finite() {
             return *self;
         }
-        let at = Self::derive_at(model, ap, 0.0, hover);
-        let base = Self::derive_at(model, ap, 0.0, nominal);
+        self.scaled_between(
+            &Self::derive_at(model, ap, 0.0, hover),
+            &Self::derive_at(model, ap, 0.0, nominal),
+        )
+    }
+
+    /// [`FlightLimits::scaled_for_hover`] with both derivations given: `at` the estimate,
+    /// `base` the nominal hover thrust (which the pilot derives once, not every period).
+    pub fn scaled_between(&self, at: &Self, base: &Self) -> Self {
         let scale = |x: f64, x0: f64| {
             let r = x / x0;
             if r.is_finite() {
