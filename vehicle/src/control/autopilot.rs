@@ -266,10 +266,6 @@ fn axis_input(obs: &Observation, axis: usize, reference: RefPoint) -> AxisInput 
 }
 
 impl Controller for Decoupled {
-    fn name(&self) -> &'static str {
-        self.kind.name()
-    }
-
     fn update(&mut self, obs: &Observation, reference: &Reference, dt: f64) -> Output {
         let eps = obs.angles[ELEVATION];
         let lim = self.cfg.signal_limit;

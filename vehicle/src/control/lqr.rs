@@ -12,7 +12,6 @@
 //! control period, solved in code by the structure-preserving doubling algorithm.
 
 use super::autopilot::{AutopilotConfig, clamp_rotors, rotor_forces};
-use super::kind::ControllerKind;
 use super::spec::{self, Spec};
 use super::{Controller, ELEVATION, Fault, Limits, Observation, Output, PITCH, RefPoint};
 use super::{Reference, TRAVEL};
@@ -324,10 +323,6 @@ impl Lqr {
 }
 
 impl Controller for Lqr {
-    fn name(&self) -> &'static str {
-        ControllerKind::Lqr.name()
-    }
-
     /// u = −K (x − x_ref), u1 = −G/L_a + Δu1, with the u2 row applied as a pitch loop
     /// u2 = −K_θ (θ − sat θ_ref) − K_θ̇ θ̇ around the implicit pitch reference limited to
     /// ±`pitch_limit` (its own and the autopilot's θ* limit, the smaller; identical to the

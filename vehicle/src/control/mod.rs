@@ -165,8 +165,6 @@ pub struct Output {
 
 /// A complete attitude controller: observation and reference in, rotor forces out.
 pub trait Controller: Send {
-    /// The name it is selected by (`it2`, `pid`, ...).
-    fn name(&self) -> &'static str;
     /// One control period of `dt` seconds.
     fn update(&mut self, obs: &Observation, reference: &Reference, dt: f64) -> Output;
     /// Forget all internal state (integrators, adapted weights, filters).

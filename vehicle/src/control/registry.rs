@@ -198,7 +198,7 @@ mod tests {
     fn every_listed_controller_builds_with_default_gains() {
         let g = Gains::default();
         for kind in ControllerKind::ALL {
-            assert_eq!(build(kind, &g).unwrap().name(), kind.name());
+            assert!(build(kind, &g).is_ok(), "{kind}");
         }
     }
 

@@ -1,15 +1,13 @@
 //! What goes into and out of the vehicle core: the driver's observations, the rotor command,
 //! the messages and requests, and the outcomes the driver reports back.
 
-use crate::control::Output;
-use crate::eval::metrics::TickSignals;
-use crate::health::{Health, PlantFaults};
+use crate::health::PlantFaults;
 use crate::link::{Destination, Inbound, LinkStats, PeerId};
 use crate::mav::{Identity, Persistence};
 use crate::params::ParamStore;
 use crate::plant::monitor::Monitor;
 use crate::plant::{PlantError, PlantMeasurement};
-use heli_protocol::{FlightMode, Outbound, SigningKey};
+use heli_protocol::{Outbound, SigningKey};
 use std::collections::BTreeMap;
 
 /// What the core is built from.
@@ -127,22 +125,6 @@ pub struct Decided {
     pub requests: Vec<Request>,
 }
 
-/// What the core reports about a tick (for tests and logs).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Diagnostics {
-    /// The pilot's output this tick (default while disarmed).
-    pub output: Output,
-    /// This tick's references, errors and controls as the metrics take them (default while
-    /// disarmed).
-    pub signals: TickSignals,
-    /// The flight mode after the tick.
-    pub mode: FlightMode,
-    /// Running ζ_e and ζ_c since arming (eq. 31, on the measured angles).
-    pub zeta: (f64, f64),
-    /// The SYS_STATUS view of the counters.
-    pub health: Health,
-}
-
 /// What one control period decided.
 #[derive(Debug, Clone)]
 pub struct StepOut {
@@ -152,6 +134,4 @@ pub struct StepOut {
     pub armed: bool,
     /// Messages to send and requests to execute.
     pub decided: Decided,
-    /// How the tick went.
-    pub diagnostics: Diagnostics,
 }

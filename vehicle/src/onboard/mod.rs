@@ -2,7 +2,7 @@
 //! per control period. No sockets, no clock, no files: [`VehicleCore::step`] takes what the
 //! driver observed (received messages, the plant's measurement, the link's counters) and the
 //! vehicle time, and returns what to do (the rotor command, the messages to send, requests
-//! for the driver, diagnostics). `heli-vehicle run` (run/fly.rs) is a thin driver around it;
+//! for the driver, whether it is armed). `heli-vehicle run` (run/fly.rs) is a thin driver around it;
 //! the record-and-replay test (onboard/replay_tests.rs) drives it with no driver at all.
 //!
 //! The core owns the protocol state machine ([`ProtocolMachine`]: modes, missions, parameters),
@@ -44,7 +44,7 @@ use std::collections::BTreeMap;
 mod io;
 pub mod scheduled;
 
-pub use io::{Decided, Diagnostics, Inputs, Report, Request, Rotors, Setup, StepOut};
+pub use io::{Decided, Inputs, Report, Request, Rotors, Setup, StepOut};
 
 #[cfg(test)]
 mod replay_tests;
@@ -250,13 +250,6 @@ impl VehicleCore {
         StepOut {
             rotors,
             armed: self.armed(),
-            diagnostics: Diagnostics {
-                output: self.last,
-                signals: self.signals,
-                mode: self.protocol.mode(),
-                zeta: self.metrics.zeta(),
-                health: self.health,
-            },
             decided: d,
         }
     }
