@@ -4,13 +4,14 @@
 //!
 //! **Training set** ([`training_set`]), per profile: the nominal test under the paper's
 //! reference (ω_n = 5, unlimited) and under the flight reference; mass ×0.5 and ×2 (paper's
-//! reference) where feasible (hover thrust within 90 % of the rotors); the paper's
-//! disturbance test; the step sequence (sim/scenarios/extra/sequence.toml) under the flight
-//! reference; 16 fixed feasible Monte Carlo draws (±20 % on every parameter, random
-//! acceleration disturbances up to 1 rad/s², their own noise seeds; `montecarlo::draw` with
-//! seed 101) under the flight reference; and three margin tests of the nominal flight: loop
-//! gain ×0.67 and ×1.5 (every rotor force scaled) and 20 ms of extra delay. Noise: the
-//! profile's own.
+//! reference) where feasible (hover thrust within 90 % of the rotors), mass ×2 also under the
+//! flight reference (it halves every loop gain while doubling the hover thrust, beyond the
+//! ×0.67 margin test; docs/control.md §8); the paper's disturbance test; the step sequence
+//! (sim/scenarios/extra/sequence.toml) under the flight reference; 16 fixed feasible Monte
+//! Carlo draws (±20 % on every parameter, random acceleration disturbances up to 1 rad/s²,
+//! their own noise seeds; `montecarlo::draw` with seed 101) under the flight reference; and
+//! three margin tests of the nominal flight: loop gain ×0.67 and ×1.5 (every rotor force
+//! scaled) and 20 ms of extra delay. Noise: the profile's own.
 //!
 //! **Cost of one run** ([`run_cost`]), T its duration in s:
 //!
@@ -205,6 +206,9 @@ pub fn training_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
             let s = Scenario::builtin(name)?;
             if feasible(&s.plant_params(&HeliParams::default()), p) {
                 out.push(Case::new(name, &s, p, Paper));
+                if name == "mass-double" {
+                    out.push(Case::new("mass-double+flight", &s, p, Flight));
+                }
             }
         }
         out.push(Case::new(
@@ -554,6 +558,7 @@ mod tests {
             "paper/nominal+flight",
             "paper/mass-half",
             "paper/mass-double",
+            "paper/mass-double+flight",
             "paper/disturbance",
             "paper/sequence+flight",
             "rig/gain0.67",
@@ -563,6 +568,7 @@ mod tests {
         }
         // Doubling the mass needs more than the rig's rotors give: left out.
         assert!(!labels.contains(&"rig/mass-double"));
+        assert!(!labels.contains(&"rig/mass-double+flight"));
         for p in ["paper", "rig"] {
             let n = cases
                 .iter()
