@@ -6,7 +6,7 @@
 
 use crate::control::estimator::RateEstimator;
 use crate::control::hover::HoverEstimate;
-use crate::control::reference::{FlightLimits, ReferenceGenerator};
+use crate::control::reference::{FlightLimits, HoverLimits, ReferenceGenerator};
 use crate::control::registry::{self, ControllerKind, Gains, RegistryError};
 use crate::control::{Controller, Observation, Output, Reference};
 use crate::plant::PlantMeasurement;
@@ -23,6 +23,8 @@ pub struct Pilot {
     /// [`FlightLimits::derive_at`] the nominal hover thrust with these gains' autopilot
     /// limits: the base the in-flight scaling divides by, derived once per set of gains.
     hover_base: FlightLimits,
+    /// [`FlightLimits::derive_at`] of the moving estimate (the libm calls it can skip skipped).
+    hover_limits: HoverLimits,
     kind: ControllerKind,
     controller: Box<dyn Controller>,
     last: Output,
@@ -54,6 +56,7 @@ impl Pilot {
             reference: ReferenceGenerator::new(&gains.reference, eps, psi),
             hover_applied: hover.nominal(),
             hover_base: hover_base(&gains, hover.nominal()),
+            hover_limits: HoverLimits::new(&NOMINAL_MODEL, &gains.autopilot, 0.0),
             hover,
             kind,
             controller: c,
@@ -118,8 +121,7 @@ impl Pilot {
         if (h - self.hover_applied).abs() > 1e-12 * self.hover.nominal() {
             // As FlightLimits::scaled_for_hover, with the nominal derivation cached.
             let l = if h.is_finite() {
-                let at = FlightLimits::derive_at(&NOMINAL_MODEL, &self.gains.autopilot, 0.0, h);
-                base.scaled_between(&at, &self.hover_base)
+                base.scaled_between(&self.hover_limits.at(h), &self.hover_base)
             } else {
                 base
             };
@@ -172,6 +174,7 @@ impl Pilot {
         self.hover_applied = self.hover.nominal();
         self.estimator = RateEstimator::new(gains.estimator);
         self.hover_base = hover_base(&gains, self.hover.nominal());
+        self.hover_limits = HoverLimits::new(&NOMINAL_MODEL, &gains.autopilot, 0.0);
         self.gains = gains;
         self.apply_hover(self.hover.estimate());
         Ok(())

@@ -47,6 +47,8 @@ pub struct RateEstimator {
     angle: [f64; 3],
     rate: [f64; 3],
     started: bool,
+    /// Each axis's pole p = e^(−ω T) of the last period.
+    decay: [super::reference::LastExp; 3],
 }
 
 impl RateEstimator {
@@ -57,6 +59,7 @@ impl RateEstimator {
             angle: [0.0; 3],
             rate: [0.0; 3],
             started: false,
+            decay: Default::default(),
         }
     }
 
@@ -82,7 +85,7 @@ impl RateEstimator {
                 self.angle[k] = predicted;
                 continue;
             }
-            let p = (-self.cfg.bandwidth[k] * dt).exp();
+            let p = self.decay[k].exp(-self.cfg.bandwidth[k] * dt);
             let (alpha, beta) = (1.0 - p * p, (1.0 - p) * (1.0 - p));
             let r = y - predicted;
             self.angle[k] = predicted + alpha * r;

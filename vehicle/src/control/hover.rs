@@ -124,6 +124,8 @@ pub struct HoverEstimate {
     airborne: bool,
     /// Time spent sampling, s.
     sampled: f64,
+    /// e^(−dt/τ) of the last sample (τ stops growing at `tau_max`).
+    decay: super::reference::LastExp,
 }
 
 impl HoverEstimate {
@@ -138,6 +140,7 @@ impl HoverEstimate {
             start_elevation: elevation,
             airborne: !cfg.rests_on_table,
             sampled: 0.0,
+            decay: Default::default(),
         }
     }
 
@@ -193,7 +196,7 @@ impl HoverEstimate {
         if take {
             self.sampled += dt;
             let tau = self.sampled.min(self.cfg.tau_max).max(self.cfg.tau);
-            let a = 1.0 - (-dt / tau).exp();
+            let a = 1.0 - self.decay.exp(-dt / tau);
             let (lo, hi) = self.cfg.bounds;
             let next = self.estimate + a * (sample - self.estimate);
             // max/min, not clamp: an unvalidated configuration must not panic in flight.

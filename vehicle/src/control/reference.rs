@@ -8,6 +8,37 @@
 use super::RefPoint;
 use serde::{Deserialize, Serialize};
 
+/// eˣ remembered for the last x asked for: a control loop asks for the same decay
+/// (e^(−ω dt) of a fixed ω and period) every tick, and libm's `exp` costs about 100
+/// instructions. Bit-identical to calling `exp` (a pure function of x's bits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LastExp {
+    arg: u64,
+    value: f64,
+}
+
+impl Default for LastExp {
+    fn default() -> Self {
+        // exp(NaN) is NaN, so the starting pair is consistent too.
+        Self {
+            arg: f64::NAN.to_bits(),
+            value: f64::NAN,
+        }
+    }
+}
+
+impl LastExp {
+    /// eˣ.
+    #[inline]
+    pub(crate) fn exp(&mut self, x: f64) -> f64 {
+        if x.to_bits() != self.arg {
+            self.arg = x.to_bits();
+            self.value = x.exp();
+        }
+        self.value
+    }
+}
+
 /// Critically damped second-order filter ẍ = ω² (r − x) − 2ω ẋ, discretised exactly for an
 /// input held constant over each step (unconditionally stable at any ω·dt).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -16,6 +47,7 @@ pub struct SecondOrderFilter {
     pos: f64,
     vel: f64,
     target: f64,
+    decay: LastExp,
 }
 
 impl SecondOrderFilter {
@@ -26,6 +58,7 @@ impl SecondOrderFilter {
             pos: initial,
             vel: 0.0,
             target: initial,
+            decay: LastExp::default(),
         }
     }
 
@@ -61,7 +94,7 @@ impl SecondOrderFilter {
         let w = self.omega;
         let a = self.pos - self.target;
         let b = self.vel + w * a;
-        let decay = (-w * dt).exp();
+        let decay = self.decay.exp(-w * dt);
         self.pos = self.target + (a + b * dt) * decay;
         self.vel = (b - w * (a + b * dt)) * decay;
         self.output()
@@ -106,6 +139,8 @@ pub struct LimitedShaper {
     vel: f64,
     acc: f64,
     target: f64,
+    /// e^(−ω₂ dt) of the last step.
+    decay: LastExp,
 }
 
 /// Share of the acceleration limit stage 1 brakes with (the rest absorbs its velocity loop's
@@ -128,6 +163,7 @@ impl LimitedShaper {
             vel: 0.0,
             acc: 0.0,
             target: initial,
+            decay: LastExp::default(),
         }
     }
 
@@ -180,7 +216,7 @@ impl LimitedShaper {
         let r = (x1 - x0) / dt;
         let a0 = self.pos - (x0 - 2.0 * r / w2);
         let b0 = self.vel - r + w2 * a0;
-        let decay = (-w2 * dt).exp();
+        let decay = self.decay.exp(-w2 * dt);
         self.pos = x1 - 2.0 * r / w2 + (a0 + b0 * dt) * decay;
         self.vel = r + (b0 - w2 * (a0 + b0 * dt)) * decay;
         self.acc = w2 * w2 * (x1 - self.pos) - 2.0 * w2 * self.vel;
@@ -234,18 +270,35 @@ impl FlightLimits {
         rotor_lag: f64,
         hover: f64,
     ) -> Self {
+        Self::derive_with(model, ap, rotor_lag, hover, f64::acos, |t| {
+            (t.tan(), t.cos())
+        })
+    }
+
+    /// [`FlightLimits::derive_at`] with the rotors' tilt limit acos(v1_h / u1_max) from
+    /// `rotor_tilt` (any value ≥ the pitch limit where the pitch limit is the smaller) and
+    /// (tan, cos) of the tilt from `tan_cos` ([`HoverLimits`] remembers them).
+    fn derive_with(
+        model: &heli_sim::HeliParams,
+        ap: &super::autopilot::AutopilotConfig,
+        rotor_lag: f64,
+        hover: f64,
+        rotor_tilt: impl FnOnce(f64) -> f64,
+        tan_cos: impl FnOnce(f64) -> (f64, f64),
+    ) -> Self {
         let v1_h = hover.max(ap.v1_min);
         let u1_max = 2.0 * ap.rotor_max * 0.9;
         let tilt_rotors = if u1_max.is_finite() && u1_max > v1_h {
-            (v1_h / u1_max).acos()
+            rotor_tilt(v1_h / u1_max)
         } else if u1_max.is_finite() {
             0.0
         } else {
             f64::INFINITY
         };
         let tilt = FLIGHT_MARGIN * ap.pitch_limit.min(tilt_rotors);
-        let travel_acc = model.l_a / model.j_travel * (v1_h * tilt.tan()).min(ap.signal_limit);
-        let up = ap.signal_limit.min(u1_max * tilt.cos()) - v1_h;
+        let (tan_tilt, cos_tilt) = tan_cos(tilt);
+        let travel_acc = model.l_a / model.j_travel * (v1_h * tan_tilt).min(ap.signal_limit);
+        let up = ap.signal_limit.min(u1_max * cos_tilt) - v1_h;
         let down = 0.8 * v1_h;
         let elevation_acc = FLIGHT_MARGIN * model.l_a / model.j_elevation * up.min(down).max(0.0);
         let u2_max = ap
@@ -259,6 +312,65 @@ impl FlightLimits {
             travel_acc,
             travel_jerk: travel_acc / (2.0 * swing),
         }
+    }
+}
+
+/// [`FlightLimits::derive_at`] of one model, autopilot and rotor lag for a hover thrust that
+/// moves every period (the pilot's in-flight scaling): the same limits bit for bit, without
+/// the three libm calls per period while the pitch limit, not the rotors, bounds the tilt.
+/// acos(x) is skipped where it surely exceeds the pitch limit (x at least 10⁻⁹ below
+/// cos(pitch limit): acos falls faster than 1 per unit there, far more than its rounding), and
+/// the tilt's tangent and cosine are kept for the last tilt.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoverLimits {
+    model: heli_sim::HeliParams,
+    ap: super::autopilot::AutopilotConfig,
+    rotor_lag: f64,
+    /// acos(x) > the pitch limit for every x ≤ this (−∞: always call acos).
+    acos_beyond: f64,
+    /// The last tilt's bits with its (tan, cos).
+    tilt: (u64, (f64, f64)),
+}
+
+impl HoverLimits {
+    /// For `model`, the autopilot limits `ap` and the rotor lag `rotor_lag` (s).
+    pub fn new(
+        model: &heli_sim::HeliParams,
+        ap: &super::autopilot::AutopilotConfig,
+        rotor_lag: f64,
+    ) -> Self {
+        let pl = ap.pitch_limit;
+        let acos_beyond = if pl > 0.0 && pl < 3.0 {
+            pl.cos() - 1e-9
+        } else {
+            f64::NEG_INFINITY
+        };
+        Self {
+            model: *model,
+            ap: *ap,
+            rotor_lag,
+            acos_beyond,
+            tilt: (f64::NAN.to_bits(), (f64::NAN, f64::NAN)),
+        }
+    }
+
+    /// [`FlightLimits::derive_at`] for the hover thrust `hover`, N.
+    pub fn at(&mut self, hover: f64) -> FlightLimits {
+        let beyond = self.acos_beyond;
+        let last = &mut self.tilt;
+        FlightLimits::derive_with(
+            &self.model,
+            &self.ap,
+            self.rotor_lag,
+            hover,
+            |x| if x <= beyond { f64::INFINITY } else { x.acos() },
+            |t| {
+                if t.to_bits() != last.0 {
+                    *last = (t.to_bits(), (t.tan(), t.cos()));
+                }
+                last.1
+            },
+        )
     }
 }
 
@@ -476,6 +588,7 @@ impl ReferenceGenerator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::{Just, prop_oneof};
 
     #[test]
     fn filter_matches_closed_form_step_response() {
@@ -615,6 +728,29 @@ mod tests {
         assert!(paper.travel_acc > 1.0 && paper.travel_acc < 7.0);
         assert!(rig.travel_acc < paper.travel_acc && rig.elevation_acc < paper.elevation_acc);
         assert!(rig.elevation_acc > 0.0);
+    }
+
+    proptest::proptest! {
+        /// The cached derivation equals [`FlightLimits::derive_at`] bit for bit, for hover
+        /// thrusts on both sides of where the rotors' tilt limit takes over from the pitch
+        /// limit (and beyond the rotors), in any order.
+        #[test]
+        fn hover_limits_equal_derive_at_bit_for_bit(
+            hovers in proptest::collection::vec(-1.0f64..12.0, 1..60),
+            pitch_limit in prop_oneof![Just(1.0), Just(0.9 * 0.5585), 0.05f64..1.5],
+            rotor_max in prop_oneof![Just(2.85), Just(f64::INFINITY), 1.0f64..10.0],
+            lag in prop_oneof![Just(0.0), 0.0f64..0.2],
+        ) {
+            use crate::control::autopilot::AutopilotConfig;
+            let model = heli_sim::HeliParams::default();
+            let ap = AutopilotConfig { pitch_limit, rotor_max, ..Default::default() };
+            let mut cached = HoverLimits::new(&model, &ap, lag);
+            for h in hovers {
+                let (a, b) = (cached.at(h), FlightLimits::derive_at(&model, &ap, lag, h));
+                let bits = |l: &FlightLimits| [l.elevation_acc, l.elevation_jerk, l.travel_acc, l.travel_jerk].map(f64::to_bits);
+                proptest::prop_assert_eq!(bits(&a), bits(&b), "{} {:?} {:?}", h, a, b);
+            }
+        }
     }
 
     #[test]
