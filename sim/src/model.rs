@@ -377,11 +377,12 @@ mod tests {
     }
 
     proptest! {
-        /// A control period of ten 1 ms steps, each from the previous one's carried
-        /// trigonometry (as the simulator runs them): every step's state within 10⁻¹² of
-        /// textbook RK4 with libm on every stage, chained, and the carried sine and cosine
-        /// within 10⁻¹⁴ of libm's on the state reached, over every series branch (slow and
-        /// fast rates, both sides of [`TINY_ANGLE`]).
+        /// The longest chain the simulator carries the trigonometry over
+        /// ([`crate::simulator::REANCHOR_SUBSTEPS`] 1 ms steps, each from the previous one's
+        /// carried sine and cosine): every step's state within 10⁻¹² of textbook RK4 with libm
+        /// on every stage, chained, and the carried sine and cosine within 10⁻¹⁴ of libm's on
+        /// the state reached, over every series branch (slow and fast rates, both sides of
+        /// [`TINY_ANGLE`]).
         #[test]
         fn carried_period_equals_the_textbook_steps(
             eps in -1.2f64..1.2, theta in -1.6f64..1.6,
@@ -395,7 +396,7 @@ mod tests {
             let x0 = [eps, theta, 0.5, rates[0] * scale, rates[1] * scale, rates[2] * scale];
             let (mut a, mut b) = (x0, x0);
             let mut trig = Trig::of(&a);
-            for _ in 0..10 {
+            for _ in 0..crate::simulator::REANCHOR_SUBSTEPS {
                 (a, trig) = m.rk4_step_trig(&a, &trig, &u, 1e-3);
                 b = reference_rk4(&p, &b, &u, 1e-3);
                 for i in 0..6 {

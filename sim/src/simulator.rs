@@ -26,6 +26,12 @@ pub const MAX_SUBSTEPS: u64 = 10_000_000;
 /// disturbance meant for 2 s could slip one sub-step late.
 const TIME_EPS: f64 = 1e-9;
 
+/// Sub-steps the sine and cosine of ε and θ are carried across steps before libm gives them
+/// afresh (at the start of the step that reaches it). Each carried sub-step adds at most about
+/// an ulp; over 64 they stay within 10⁻¹⁴ of libm's (property-tested in `model`), and the two
+/// `sincos` calls are paid once every 6.4 periods at 1 kHz / 100 Hz instead of every one.
+pub const REANCHOR_SUBSTEPS: u32 = 64;
+
 /// What the sensors report at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
@@ -68,6 +74,9 @@ pub struct Simulator {
     /// The last accepted step length (its bits) and what it gave: sub-steps, their length
     /// and the rotor-lag weights (a control loop steps by the same period every time).
     last_period: Option<(u64, Period)>,
+    /// sin/cos of ε and θ of `state` as the last step left them, and for how many sub-steps
+    /// they have been carried since libm gave them (`None`: ask libm).
+    carried: Option<(Trig, u32)>,
 }
 
 /// What a step of one length needs that depends only on that length.
@@ -107,6 +116,7 @@ impl Simulator {
             nonfinite_commands: 0,
             rejected_steps: 0,
             last_period: None,
+            carried: None,
         };
         sim.forces = (sim.limit(0.0), sim.limit(0.0));
         sim
@@ -123,6 +133,7 @@ impl Simulator {
     pub fn with_state(mut self, state: State) -> Self {
         self.state = state;
         self.enforce_stops();
+        self.carried = None;
         self
     }
 
@@ -163,9 +174,16 @@ impl Simulator {
         // The command held over the step, within the rotor limits (once, not per sub-step).
         let target = (self.limit(command.0), self.limit(command.1));
         let t0 = self.t;
-        // sin/cos of ε and θ, carried from sub-step to sub-step by the integrator (libm once
-        // per step, and again only after a displacement or a stop moved an angle).
-        let mut trig = Trig::of(&self.state);
+        // sin/cos of ε and θ, carried from sub-step to sub-step by the integrator, and from
+        // step to step: libm again only every REANCHOR_SUBSTEPS sub-steps, or after a
+        // displacement or a stop moved an angle.
+        let (mut trig, carried) = match self.carried.take() {
+            Some((trig, k)) if k < REANCHOR_SUBSTEPS => (trig, k),
+            _ => (Trig::of(&self.state), 0),
+        };
+        // Sub-steps carried at the end: `carried + n`, or fewer after a re-anchor at sub-step i
+        // (counted once, after the loop, to keep the loop's registers free).
+        let mut fresh_from = None;
         // The acceleration disturbances are piecewise constant: summed again only when a
         // sub-step reaches one's start or end (same values as summing every sub-step).
         let mut accel = [0.0; 3];
@@ -179,6 +197,7 @@ impl Simulator {
             let tk = t0 + i as f64 * h;
             if pending && self.apply_displacements(tk) {
                 trig = Trig::of(&self.state);
+                fresh_from = Some(i);
             }
             if tk >= accel_until {
                 accel = self.disturbance_accel(tk);
@@ -193,8 +212,14 @@ impl Simulator {
             (self.state, trig) = self.model.rk4_step_trig(&self.state, &trig, &u, h);
             if self.enforce_stops() {
                 trig = Trig::of(&self.state);
+                fresh_from = Some(i + 1);
             }
         }
+        let carried = match fresh_from {
+            Some(i) => n - i,
+            None => u64::from(carried) + n,
+        };
+        self.carried = Some((trig, u32::try_from(carried).unwrap_or(u32::MAX)));
         self.t = t0 + dt;
         Ok(())
     }
