@@ -4,8 +4,10 @@
 
 use super::kind::ControllerKind;
 use super::reference::SecondOrderFilter;
+use super::spec::Spec;
 use super::{AxisInput, AxisLaw, Controller, ELEVATION, Fault, Limits, Observation, Output, PITCH};
 use super::{RefPoint, Reference, TRAVEL};
+use crate::{axes, gain};
 use serde::{Deserialize, Serialize};
 
 /// Limits and guards of the decoupling autopilot.
@@ -48,6 +50,28 @@ impl Default for AutopilotConfig {
         }
     }
 }
+
+impl AutopilotConfig {
+    /// The spec rows (control::spec) of the limits every decoupled controller shares: PARAM
+    /// `AP_<suffix>`. Not tuned (no row has a search range): the tuner flies them as
+    /// configured. The rotor limits are the plant's, not rows.
+    #[rustfmt::skip]
+    pub const SPEC: Spec<Self> = Spec::rows(&[
+        gain!(signal_limit, "N", Positive, "saturation of v1, v2, u2").param("SIG_LIM", 0.1, 1000.0),
+        gain!(cos_min, "", Positive, "lower bound on cos(epsilon) in eqs (5)-(6)"),
+        gain!(v1_min, "N", Positive, "smallest |v1| in eqs (5)-(6)"),
+        gain!(pitch_limit, "rad", Positive, "limit on the pitch command |theta*|").param("PITCH_LIM", 0.01, 1.5),
+        gain!(pitch_filter_omega, "rad/s", Positive, "pitch command filter natural frequency").param("PITCH_WN", 1.0, 500.0),
+    ]).checked(|a| {
+        if a.cos_min <= 1.0 {
+            Ok(())
+        } else {
+            Err(format!("cos_min must be <= 1 (a bound on a cosine), got {}", a.cos_min))
+        }
+    });
+}
+
+axes!(AutopilotConfig => AutopilotConfig::SPEC);
 
 /// The sign S of eq. (5) with hysteresis: +1 once v1 ≥ `v1_min`, −1 once v1 ≤ −`v1_min`,
 /// else `previous` (the sign in use). Reversing the thrust flips θ* (see

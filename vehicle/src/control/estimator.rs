@@ -7,6 +7,8 @@
 //! z² − (2 − α − β) z + (1 − α); placing both poles at p = e^{−ω T} (the discrete image of
 //! a critically damped observer of bandwidth ω) gives α = 1 − p², β = (1 − p)².
 
+use super::spec::Spec;
+use crate::{axes, gain};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the rate estimator.
@@ -27,18 +29,17 @@ impl Default for EstimatorConfig {
 }
 
 impl EstimatorConfig {
-    /// Bandwidths must be finite and positive.
-    pub fn validate(&self) -> Result<(), String> {
-        if self.bandwidth.iter().all(|w| w.is_finite() && *w > 0.0) {
-            Ok(())
-        } else {
-            Err(format!(
-                "estimator bandwidths must be finite and > 0, got {:?}",
-                self.bandwidth
-            ))
-        }
-    }
+    /// The spec rows (control::spec): one bandwidth per axis, PARAM `EST_BW_<axis>`. Not
+    /// tuned (no row has a search range).
+    #[rustfmt::skip]
+    pub const SPEC: Spec<Self> = Spec::rows(&[
+        gain!(bandwidth[0], "rad/s", Positive, "rate estimator bandwidth, elevation").param("BW_E", 0.1, 1000.0),
+        gain!(bandwidth[1], "rad/s", Positive, "rate estimator bandwidth, pitch").param("BW_P", 0.1, 1000.0),
+        gain!(bandwidth[2], "rad/s", Positive, "rate estimator bandwidth, travel").param("BW_T", 0.1, 1000.0),
+    ]);
 }
+
+axes!(EstimatorConfig => EstimatorConfig::SPEC);
 
 /// Three α–β filters estimating ε̇, θ̇, ψ̇ from angle measurements.
 #[derive(Debug, Clone, PartialEq)]

@@ -33,7 +33,9 @@
 //! argument `dt`.
 
 use super::reference::FlightLimits;
+use super::spec::{GainSpec, Rule, Spec};
 use super::{ELEVATION, Output, Reference};
+use crate::gain;
 use serde::{Deserialize, Serialize};
 
 /// Smallest factor the adaptation applies to a configured limit (keeps every limit > 0).
@@ -76,34 +78,24 @@ impl Default for HoverConfig {
 }
 
 impl HoverConfig {
-    /// Every value finite, τ, τ_max, the lift-off and the gate ≥ 0, 0 < low ≤ 1 ≤ high.
-    pub fn validate(&self) -> Result<(), String> {
-        let (lo, hi) = self.bounds;
-        let finite = [
-            self.tau,
-            self.tau_max,
-            self.lift_off,
-            self.error_gate,
-            lo,
-            hi,
-        ]
-        .iter()
-        .all(|x| x.is_finite());
-        if !finite {
-            return Err(format!(
-                "reference.hover: every value must be finite: {self:?}"
-            ));
-        }
-        if self.tau < 0.0 || self.tau_max < 0.0 || self.lift_off < 0.0 || self.error_gate < 0.0 {
-            return Err("reference.hover: tau, tau_max, lift_off, error_gate must be >= 0".into());
-        }
-        if !(lo > 0.0 && lo <= 1.0 && hi >= 1.0) {
-            return Err(format!(
-                "reference.hover.bounds must satisfy 0 < low <= 1 <= high, got ({lo}, {hi})"
-            ));
-        }
-        Ok(())
-    }
+    /// The spec rows (control::spec), `reference.hover.*` in a gains file: PARAM
+    /// `REF_HOVER_<suffix>` (only τ has one). Not tuned (no row has a search range). Every
+    /// value finite, τ, τ_max, the lift-off and the gate ≥ 0 (τ = 0 is off), 0 < low ≤ 1 ≤
+    /// high (the estimate starts at the nominal value, which must lie inside its bounds).
+    #[rustfmt::skip]
+    pub const SPEC: Spec<Self> = Spec::rows(&[
+        gain!(tau, "s", NonNegative, "flight reference: shortest time constant of the in-flight hover-thrust estimate its limits are scaled with (growing to 2 s); 0 = off (nominal limits)").param("TAU", 0.0, 100.0),
+        gain!(tau_max, "s", NonNegative, "longest time constant of the estimate's filter"),
+        gain!(lift_off, "rad", NonNegative, "rise of the elevation that counts as lift-off"),
+        gain!(error_gate, "rad", NonNegative, "largest |e_epsilon| at which a sample is taken"),
+        GainSpec::new("bounds.0", "", Rule::Positive, "lowest estimate, share of the nominal",
+            |h: &Self| Some(h.bounds.0), |h: &mut Self, v| h.bounds.0 = v),
+        GainSpec::new("bounds.1", "", Rule::Positive, "highest estimate, share of the nominal",
+            |h: &Self| Some(h.bounds.1), |h: &mut Self, v| h.bounds.1 = v),
+    ]).checked(|h| match h.bounds {
+        (lo, hi) if lo <= 1.0 && hi >= 1.0 => Ok(()),
+        (lo, hi) => Err(format!("bounds must satisfy 0 < low <= 1 <= high, got ({lo}, {hi})")),
+    });
 
     /// Whether the estimate adapts the reference at all.
     pub fn enabled(&self) -> bool {
@@ -361,7 +353,8 @@ mod tests {
 
     #[test]
     fn a_hover_configuration_that_would_panic_or_switch_off_silently_is_refused() {
-        assert!(HoverConfig::default().validate().is_ok());
+        let valid = |cfg: &HoverConfig| HoverConfig::SPEC.validate(cfg, "");
+        assert!(valid(&HoverConfig::default()).is_ok());
         let bad = [
             HoverConfig {
                 bounds: (2.0, 0.1),
@@ -389,7 +382,7 @@ mod tests {
             },
         ];
         for cfg in bad {
-            assert!(cfg.validate().is_err(), "{cfg:?}");
+            assert!(valid(&cfg).is_err(), "{cfg:?}");
         }
         let text = "[reference.hover]\nbounds = [2.0, 0.1]\n";
         let err = crate::control::registry::Gains::from_toml_str(text).unwrap_err();

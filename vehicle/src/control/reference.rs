@@ -6,6 +6,9 @@
 //! The second-order filter, faster, also smooths the autopilot's pitch command θ* (eq. 6).
 
 use super::RefPoint;
+use super::hover::HoverConfig;
+use super::spec::{Axes, Axis, GainSpec, Rule, Spec, Visit, VisitMut, WHOLE};
+use crate::gain;
 use serde::{Deserialize, Serialize};
 
 /// eˣ remembered for the last x asked for: a control loop asks for the same decay
@@ -396,7 +399,7 @@ pub struct ReferenceConfig {
     pub limits: Option<FlightLimits>,
     /// The in-flight hover-thrust estimate that scales `limits` to the plant flown
     /// ([`super::hover`]); `tau` = 0 keeps the limits as configured.
-    pub hover: super::hover::HoverConfig,
+    pub hover: HoverConfig,
 }
 
 impl Default for ReferenceConfig {
@@ -410,7 +413,46 @@ impl Default for ReferenceConfig {
     }
 }
 
+/// A row for the flight limit `$field` (a number only while the limits are on).
+macro_rules! limit {
+    ($field:ident, $unit:expr, $suffix:expr, $what:expr) => {
+        GainSpec::new(
+            concat!("limits.", stringify!($field)),
+            $unit,
+            Rule::Positive,
+            concat!(
+                "flight reference: largest ",
+                $what,
+                " (derived from the profile at start)"
+            ),
+            |r: &Self| r.limits.map(|l| l.$field),
+            |r: &mut Self, v| {
+                if let Some(l) = &mut r.limits {
+                    l.$field = v;
+                }
+            },
+        )
+        .param($suffix, 0.001, 1000.0)
+    };
+}
+
+/// The hover estimate's part of [`ReferenceConfig`]: `reference.hover.*`, `REF_HOVER_*`.
+pub const HOVER: Axis = Axis::new("HOVER", "hover");
+
 impl ReferenceConfig {
+    /// The spec rows (control::spec), PARAM `REF_<suffix>`: ω_n and the flight limits (no
+    /// number while the limits are off: the paper's reference); the hover estimate's rows are
+    /// [`HoverConfig::SPEC`] (part [`HOVER`]). Not tuned (no row has a search range): the
+    /// limits are derived from the profile (`eval::run::gains_for_profile`).
+    #[rustfmt::skip]
+    pub const SPEC: Spec<Self> = Spec::rows(&[
+        gain!(omega_n, "rad/s", Positive, "reference filter natural frequency omega_n (Fig. 3)").param("WN", 0.1, 50.0),
+        limit!(elevation_acc, "rad/s^2", "ACC_E", "elevation acceleration"),
+        limit!(elevation_jerk, "rad/s^3", "JERK_E", "elevation jerk"),
+        limit!(travel_acc, "rad/s^2", "ACC_T", "travel acceleration"),
+        limit!(travel_jerk, "rad/s^3", "JERK_T", "travel jerk"),
+    ]);
+
     /// The paper's reference: the unlimited critically damped filter at `omega_n` (for the
     /// controllers' unit tests).
     #[cfg(test)]
@@ -420,6 +462,18 @@ impl ReferenceConfig {
             limits: None,
             hover: Default::default(),
         }
+    }
+}
+
+impl Axes for ReferenceConfig {
+    fn visit(&self, v: &mut impl Visit) {
+        v.axis(WHOLE, self, &Self::SPEC);
+        v.axis(HOVER, &self.hover, &HoverConfig::SPEC);
+    }
+
+    fn visit_mut(&mut self, v: &mut impl VisitMut) {
+        v.axis(WHOLE, self, &Self::SPEC);
+        v.axis(HOVER, &mut self.hover, &HoverConfig::SPEC);
     }
 }
 

@@ -9,7 +9,7 @@ use super::it2::It2Config;
 use super::lqr::LqrConfig;
 use super::pid::PidConfig;
 use super::reference::ReferenceConfig;
-use super::spec::{Axes, Visit, VisitMut};
+use super::spec::{self, Axes, Visit, VisitMut};
 use super::{Controller, Tunable};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -95,9 +95,14 @@ impl Gains {
     pub fn from_toml_str(text: &str) -> Result<Self, String> {
         let gains: Self = toml::from_str(text).map_err(|e| e.to_string())?;
         // The shared sections are checked here; each controller's gains when it is built.
-        gains.reference.hover.validate()?;
-        gains.estimator.validate()?;
+        gains.validate_shared()?;
         Ok(gains)
+    }
+
+    /// Every row of the shared sections ([`Section::SHARED`]) by its rule, then their
+    /// cross-field checks; the message names the field by its dotted path.
+    pub fn validate_shared(&self) -> Result<(), String> {
+        Section::SHARED.iter().try_for_each(|s| s.validate(self))
     }
 
     /// Read a gains file.
@@ -154,27 +159,87 @@ pub fn build(kind: ControllerKind, gains: &Gains) -> Result<Box<dyn Controller>,
     }
 }
 
-/// Each axis of `kind`'s configuration inside `gains`, with its spec rows (control::spec).
-pub fn visit_axes(kind: ControllerKind, gains: &Gains, v: &mut impl Visit) {
-    match kind {
-        ControllerKind::It2 => gains.it2.visit(v),
-        ControllerKind::T1 => gains.t1.visit(v),
-        ControllerKind::Pid => gains.pid.visit(v),
-        ControllerKind::Adaptive => gains.adaptive.visit(v),
-        ControllerKind::Asmc => gains.asmc.visit(v),
-        ControllerKind::Lqr => gains.lqr.visit(v),
+/// A part of [`Gains`] described by spec rows (control::spec): a controller's gains, or a
+/// section every controller shares. Each is one table of a gains file and one run of the
+/// PARAM table, in [`Section::all`] order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Section {
+    /// The reference generator ([`ReferenceConfig::SPEC`], with its hover estimate).
+    Reference,
+    /// The decoupling autopilot's limits ([`AutopilotConfig::SPEC`]).
+    Autopilot,
+    /// The rate estimator ([`EstimatorConfig::SPEC`]).
+    Estimator,
+    /// One controller's gains.
+    Controller(ControllerKind),
+}
+
+impl Section {
+    /// The sections every controller shares (never tuned: none of their rows is searched).
+    pub const SHARED: [Self; 3] = [Self::Reference, Self::Autopilot, Self::Estimator];
+
+    /// Every section: the shared ones, then the controllers in [`ControllerKind::ALL`] order
+    /// (the order of the PARAM table's gain rows).
+    pub fn all() -> impl Iterator<Item = Self> {
+        Self::SHARED
+            .into_iter()
+            .chain(ControllerKind::ALL.map(Self::Controller))
+    }
+
+    /// Its table in a gains file, the first part of its dotted paths.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Reference => "reference",
+            Self::Autopilot => "autopilot",
+            Self::Estimator => "estimator",
+            Self::Controller(kind) => kind.name(),
+        }
+    }
+
+    /// The section of a dotted path and the rest of it (`it2.elevation.k`: it2,
+    /// `elevation.k`).
+    pub fn of_path(path: &str) -> Option<(Self, &str)> {
+        let (name, rest) = path.split_once('.')?;
+        let section = Self::all().find(|s| s.name() == name)?;
+        Some((section, rest))
+    }
+
+    /// Every row of this section of `gains` by its rule, then the section's cross-field
+    /// checks; the message names the field as `section.axis.field`.
+    pub fn validate(self, gains: &Gains) -> Result<(), String> {
+        let mut v = spec::Validate::default();
+        visit_section(self, gains, &mut v);
+        v.result().map_err(|m| format!("{}.{m}", self.name()))
     }
 }
 
-/// [`visit_axes`], mutably.
-pub fn visit_axes_mut(kind: ControllerKind, gains: &mut Gains, v: &mut impl VisitMut) {
-    match kind {
-        ControllerKind::It2 => gains.it2.visit_mut(v),
-        ControllerKind::T1 => gains.t1.visit_mut(v),
-        ControllerKind::Pid => gains.pid.visit_mut(v),
-        ControllerKind::Adaptive => gains.adaptive.visit_mut(v),
-        ControllerKind::Asmc => gains.asmc.visit_mut(v),
-        ControllerKind::Lqr => gains.lqr.visit_mut(v),
+/// Each axis (or part) of `section` inside `gains`, with its spec rows (control::spec).
+pub fn visit_section(section: Section, gains: &Gains, v: &mut impl Visit) {
+    match section {
+        Section::Reference => gains.reference.visit(v),
+        Section::Autopilot => gains.autopilot.visit(v),
+        Section::Estimator => gains.estimator.visit(v),
+        Section::Controller(ControllerKind::It2) => gains.it2.visit(v),
+        Section::Controller(ControllerKind::T1) => gains.t1.visit(v),
+        Section::Controller(ControllerKind::Pid) => gains.pid.visit(v),
+        Section::Controller(ControllerKind::Adaptive) => gains.adaptive.visit(v),
+        Section::Controller(ControllerKind::Asmc) => gains.asmc.visit(v),
+        Section::Controller(ControllerKind::Lqr) => gains.lqr.visit(v),
+    }
+}
+
+/// [`visit_section`], mutably.
+pub fn visit_section_mut(section: Section, gains: &mut Gains, v: &mut impl VisitMut) {
+    match section {
+        Section::Reference => gains.reference.visit_mut(v),
+        Section::Autopilot => gains.autopilot.visit_mut(v),
+        Section::Estimator => gains.estimator.visit_mut(v),
+        Section::Controller(ControllerKind::It2) => gains.it2.visit_mut(v),
+        Section::Controller(ControllerKind::T1) => gains.t1.visit_mut(v),
+        Section::Controller(ControllerKind::Pid) => gains.pid.visit_mut(v),
+        Section::Controller(ControllerKind::Adaptive) => gains.adaptive.visit_mut(v),
+        Section::Controller(ControllerKind::Asmc) => gains.asmc.visit_mut(v),
+        Section::Controller(ControllerKind::Lqr) => gains.lqr.visit_mut(v),
     }
 }
 

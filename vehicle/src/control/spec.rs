@@ -1,13 +1,19 @@
 //! One spec row per gain: for every number a controller's law takes from its gains, the rule
 //! the law needs, the range a ground station may set (PARAM) and the range the tuner searches,
 //! written once, in the controller's file next to its gain struct (`PidAxisConfig::SPEC`, ...).
+//! The sections every controller shares have rows of the same kind next to their structs
+//! (`ReferenceConfig::SPEC` with its part `HoverConfig::SPEC`, `AutopilotConfig::SPEC`,
+//! `EstimatorConfig::SPEC`), none with a search range: they are not tuned.
 //!
 //! Derived from the rows, never written again:
 //! - the gain rows of the PARAM table (`params::table`): name `PREFIX_AXIS_SUFFIX`, dotted
-//!   path `section.axis.field`, unit, range, description, in row order axis after axis;
+//!   path `section.axis.field`, unit, range, description, in row order axis after axis
+//!   (sections in `registry::Section::all` order);
 //! - the field a PARAM_SET writes (`params::slot`), through the row's `get`/`set`;
-//! - each controller's `validate()`: every row's [`Rule`], then the [`Spec::check`] of what
-//!   one row cannot say (bounds ordered, initial weights inside them, the Riccati solution);
+//! - each controller's `validate()`, and `Gains::validate_shared` when a gains file is read or
+//!   a PARAM_SET changes a shared section: every row's [`Rule`], then the [`Spec::check`] of
+//!   what one row cannot say (bounds ordered, initial weights inside them, the Riccati
+//!   solution, the hover estimate's bounds around 1);
 //! - the tuner's free gains ([`free_gains`], [`set_free_gains`]): the rows with a search
 //!   range, in row order, axis after axis, named `axis.field`.
 //!
@@ -264,12 +270,12 @@ impl<A> Spec<A> {
     }
 }
 
-/// Which axis a struct is: the letter of its PARAM names and the name of its path.
+/// Which axis (or part) a struct is: the letter of its PARAM names and the name of its path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Axis {
-    /// `E`, `P`, `T`; "" for a controller without axes.
+    /// `E`, `P`, `T`; a part's own word (`HOVER`); "" for a section without axes.
     pub letter: &'static str,
-    /// `elevation`, `pitch`, `travel`; "" for a controller without axes.
+    /// `elevation`, `pitch`, `travel`, a part's field (`hover`); "" for a section without axes.
     pub name: &'static str,
 }
 
@@ -279,11 +285,13 @@ pub const E: Axis = Axis::new("E", "elevation");
 pub const P: Axis = Axis::new("P", "pitch");
 /// The travel axis.
 pub const T: Axis = Axis::new("T", "travel");
-/// A controller whose gains are not per axis (`lqr`).
+/// A section whose gains are not per axis (`lqr`, the shared sections).
 pub const WHOLE: Axis = Axis::new("", "");
 
 impl Axis {
-    const fn new(letter: &'static str, name: &'static str) -> Self {
+    /// A part of a section held in its field `name`, whose PARAM names carry `letter`
+    /// (`Axis::new("HOVER", "hover")`: `REF_HOVER_TAU` is `reference.hover.tau`).
+    pub const fn new(letter: &'static str, name: &'static str) -> Self {
         Self { letter, name }
     }
 
@@ -358,7 +366,23 @@ macro_rules! axes {
     };
 }
 
-struct Validate(Result<(), String>);
+/// Validates every axis it visits ([`Spec::validate`]) and keeps the first refusal, naming
+/// the field as `axis.field`.
+#[derive(Debug)]
+pub struct Validate(Result<(), String>);
+
+impl Default for Validate {
+    fn default() -> Self {
+        Self(Ok(()))
+    }
+}
+
+impl Validate {
+    /// The first refusal, if any.
+    pub fn result(self) -> Result<(), String> {
+        self.0
+    }
+}
 
 impl Visit for Validate {
     fn axis<A>(&mut self, axis: Axis, a: &A, spec: &Spec<A>) {
@@ -370,9 +394,9 @@ impl Visit for Validate {
 
 /// Every axis's rows and checks; the message names the field as `axis.field`.
 pub fn validate(c: &impl Axes) -> Result<(), String> {
-    let mut v = Validate(Ok(()));
+    let mut v = Validate::default();
     c.visit(&mut v);
-    v.0
+    v.result()
 }
 
 struct Collect(Vec<FreeGain>);
@@ -423,7 +447,7 @@ pub fn set_free_gains(c: &mut impl Axes, values: &[f64]) -> usize {
 mod tests {
     use super::*;
     use crate::control::it2::It2AxisConfig;
-    use crate::control::registry::{ControllerKind, Gains, tunable};
+    use crate::control::registry::{ControllerKind, Gains, Section, tunable, visit_section};
 
     #[test]
     fn rules_admit_what_they_say() {
@@ -433,12 +457,19 @@ mod tests {
         assert!(!Rule::NonNegative.admits(f64::INFINITY) && !Rule::Fraction.admits(f64::NAN));
     }
 
-    /// Every row's ranges nest: search ⊂ PARAM ⊂ rule (a row without PARAM: search ⊂ rule).
+    /// Every row's ranges nest: search ⊂ PARAM ⊂ rule (a row without PARAM: search ⊂ rule),
+    /// and its value obeys its rule.
     struct Nest(Vec<String>);
 
     impl Visit for Nest {
-        fn axis<A>(&mut self, axis: Axis, _: &A, spec: &Spec<A>) {
+        fn axis<A>(&mut self, axis: Axis, a: &A, spec: &Spec<A>) {
             for r in spec.rows {
+                if let Some(v) = (r.get)(a)
+                    && !r.rule.admits(v)
+                {
+                    self.0
+                        .push(format!("{} = {v} against {:?}", axis.path(r.field), r.rule));
+                }
                 let within_rule =
                     |lo: f64, hi: f64| lo <= hi && r.rule.admits(lo) && r.rule.admits(hi);
                 if let Some(p) = r.param
@@ -465,21 +496,73 @@ mod tests {
     }
 
     #[test]
-    fn every_search_range_lies_in_its_param_range_and_every_range_in_its_rule() {
-        let g = Gains::default();
-        let mut n = Nest(Vec::new());
-        g.it2.visit(&mut n);
-        g.pid.visit(&mut n);
-        g.adaptive.visit(&mut n);
-        g.asmc.visit(&mut n);
-        g.lqr.visit(&mut n);
-        assert!(n.0.is_empty(), "{:#?}", n.0);
+    fn every_search_range_lies_in_its_param_range_and_every_range_and_default_in_its_rule() {
+        for (what, g) in [
+            ("defaults", Gains::default()),
+            ("paper", Gains::tuned("paper").expect("checked-in gains")),
+            ("rig", Gains::tuned("rig").expect("checked-in gains")),
+        ] {
+            let mut n = Nest(Vec::new());
+            for section in Section::all() {
+                visit_section(section, &g, &mut n);
+            }
+            assert!(n.0.is_empty(), "{what}: {:#?}", n.0);
+        }
         // The footprint the it2 tuner searches for every set at once.
         let s = crate::control::it2::FOU_SEARCH;
         let rows = It2AxisConfig::SPEC.rows;
         let fou = rows.iter().find(|r| r.field == "fou").expect("a fou row");
         let p = fou.param.expect("a FOU parameter");
         assert!(p.min <= s.min && s.min <= s.max && s.max <= p.max && fou.rule.admits(s.max));
+    }
+
+    /// The shared sections are not tuned: none of their rows is searched.
+    struct Searched(Vec<&'static str>);
+
+    impl Visit for Searched {
+        fn axis<A>(&mut self, _: Axis, _: &A, spec: &Spec<A>) {
+            let rows = spec.rows.iter().filter(|r| r.search.is_some());
+            self.0.extend(rows.map(|r| r.field));
+        }
+    }
+
+    #[test]
+    fn the_shared_sections_are_not_tuned_and_their_rules_are_checked_on_load() {
+        let g = Gains::default();
+        let mut searched = Searched(Vec::new());
+        for section in Section::SHARED {
+            visit_section(section, &g, &mut searched);
+        }
+        assert!(searched.0.is_empty(), "{:?}", searched.0);
+        for (text, says) in [
+            (
+                "[reference]\nomega_n = 0.0\n",
+                "reference.omega_n must be finite and > 0",
+            ),
+            (
+                "[reference.limits]\nelevation_acc = -1.0\nelevation_jerk = 1.0\ntravel_acc = 1.0\ntravel_jerk = 1.0\n",
+                "reference.limits.elevation_acc must be finite and > 0",
+            ),
+            (
+                "[reference.hover]\ntau = -1.0\n",
+                "reference.hover.tau must be finite and >= 0",
+            ),
+            (
+                "[autopilot]\npitch_limit = 0.0\n",
+                "autopilot.pitch_limit must be finite and > 0",
+            ),
+            (
+                "[autopilot]\ncos_min = 2.0\n",
+                "autopilot.cos_min must be <= 1",
+            ),
+            (
+                "[estimator]\nbandwidth = [40.0, 0.0, 40.0]\n",
+                "estimator.bandwidth.1 must be finite and > 0",
+            ),
+        ] {
+            let e = Gains::from_toml_str(text).unwrap_err();
+            assert!(e.starts_with(says), "{text}: {e}");
+        }
     }
 
     #[test]

@@ -45,17 +45,18 @@ pub fn markdown(store: &ParamStore) -> String {
         "# Vehicle parameters\n\n\
          Generated from the parameter table in `vehicle/src/params/table.rs` by\n\
          `heli-vehicle params --markdown > docs/parameters.md` (a test checks it is current).\n\
-         The controllers' gains come from their spec rows (`vehicle/src/control/spec.rs`, the\n\
-         rows next to each gain struct); a row also gives the rule the law checks (> 0, >= 0,\n\
-         [0, 1)) and the narrower range the tuner searches (docs/control.md §8).\n\n\
+         Every gain, the controllers' and the shared `REF_`, `AP_` and `EST_` ones, comes from\n\
+         its spec row (`vehicle/src/control/spec.rs`, the rows next to each struct); a row also\n\
+         gives the rule the law checks (> 0, >= 0, [0, 1)) and, for a controller's gain, the\n\
+         narrower range the tuner searches (docs/control.md §8; the shared ones are not tuned).\n\n\
          Every parameter travels as MAV_PARAM_TYPE_REAL32 in PARAM_VALUE / PARAM_SET, in the\n\
-         order below (the index). A set that is not finite, is outside the range, is not a\n\
-         whole number where one is needed, or that the controllers refuse is answered with\n\
-         PARAM_VALUE carrying the unchanged value and a STATUSTEXT saying why. Accepted\n\
-         values are saved to the `--params` file at once and on shutdown. The defaults of\n\
-         the gains (\"tuned\") are the checked-in tuned gains of the profile flown\n\
-         (`vehicle/gains/paper.toml`, `vehicle/gains/rig.toml`); `heli-vehicle params\n\
-         [--profile P]` prints them.\n\n\
+         order below (the index). A set that is not finite, is outside the\n\
+         range, is not a whole number where one is needed, or that the rules or the controllers\n\
+         refuse is answered with PARAM_VALUE carrying the unchanged value and a STATUSTEXT\n\
+         saying why. Accepted values are saved to the `--params` file at once and on\n\
+         shutdown. The defaults of the gains (\"tuned\") are the checked-in tuned gains of the\n\
+         profile flown (`vehicle/gains/paper.toml`, `vehicle/gains/rig.toml`); `heli-vehicle\n\
+         params [--profile P]` prints them.\n\n\
          | # | Name | Unit | Range | Default | Description |\n\
          |---|------|------|-------|---------|-------------|\n",
     );

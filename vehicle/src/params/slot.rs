@@ -1,41 +1,31 @@
 //! Where a gain parameter lives in [`Gains`]: the table's dotted path (`it2.elevation.k`,
-//! `lqr.q.3`) resolved to the typed field, so a PARAM_SET writes one `f64` in place (no
-//! serialisation round trip), and which controllers a change can affect, so only those are
-//! rebuilt to validate it. A controller's gains are found through their spec rows
-//! (control::spec), the shared sections (autopilot, reference, estimator) by name.
+//! `lqr.q.3`, `reference.hover.tau`) resolved through the spec rows of its section
+//! (control::spec, [`Section`]) to the typed field, so a PARAM_SET writes one `f64` in place
+//! (no serialisation round trip), and which controllers a change can affect, so only those
+//! are rebuilt to validate it.
 
-use crate::control::registry::{ControllerKind, Gains, visit_axes, visit_axes_mut};
+use crate::control::registry::{ControllerKind, Gains, Section, visit_section, visit_section_mut};
 use crate::control::spec::{Axis, Spec, Visit, VisitMut};
 
 /// The number at `path` (a [`Binding::Gain`](super::table::Binding::Gain) path), or `None`
 /// when there is no number there (or the optional flight-reference limits are off).
 pub fn gain_value(g: &Gains, path: &str) -> Option<f64> {
-    let (section, rest) = path.split_once('.')?;
-    match section.parse::<ControllerKind>() {
-        Ok(kind) => {
-            let mut find = Find { rest, value: None };
-            visit_axes(kind, g, &mut find);
-            find.value
-        }
-        Err(_) => shared_slot(&mut g.clone(), path).copied(),
-    }
+    let (section, rest) = Section::of_path(path)?;
+    let mut find = Find { rest, value: None };
+    visit_section(section, g, &mut find);
+    find.value
 }
 
 /// Write `value` at `path`; `None` (and nothing changed) when there is no number there.
 pub fn set_gain(g: &mut Gains, path: &str, value: f64) -> Option<()> {
-    let (section, rest) = path.split_once('.')?;
-    match section.parse::<ControllerKind>() {
-        Ok(kind) => {
-            let mut write = Write {
-                rest,
-                value,
-                done: false,
-            };
-            visit_axes_mut(kind, g, &mut write);
-            write.done.then_some(())
-        }
-        Err(_) => shared_slot(g, path).map(|v| *v = value),
-    }
+    let (section, rest) = Section::of_path(path)?;
+    let mut write = Write {
+        rest,
+        value,
+        done: false,
+    };
+    visit_section_mut(section, g, &mut write);
+    write.done.then_some(())
 }
 
 /// Reads the row at `axis.field` = `rest`.
@@ -70,40 +60,29 @@ impl VisitMut for Write<'_> {
     }
 }
 
-/// The field at `path` in the sections every controller shares.
-fn shared_slot<'a>(g: &'a mut Gains, path: &str) -> Option<&'a mut f64> {
-    let parts: Vec<&str> = path.split('.').collect();
-    match parts.as_slice() {
-        ["autopilot", "signal_limit"] => Some(&mut g.autopilot.signal_limit),
-        ["autopilot", "pitch_limit"] => Some(&mut g.autopilot.pitch_limit),
-        ["autopilot", "pitch_filter_omega"] => Some(&mut g.autopilot.pitch_filter_omega),
-        ["autopilot", "cos_min"] => Some(&mut g.autopilot.cos_min),
-        ["autopilot", "v1_min"] => Some(&mut g.autopilot.v1_min),
-        ["reference", "omega_n"] => Some(&mut g.reference.omega_n),
-        ["reference", "hover", "tau"] => Some(&mut g.reference.hover.tau),
-        ["reference", "limits", field] => {
-            let l = g.reference.limits.as_mut()?;
-            match *field {
-                "elevation_acc" => Some(&mut l.elevation_acc),
-                "elevation_jerk" => Some(&mut l.elevation_jerk),
-                "travel_acc" => Some(&mut l.travel_acc),
-                "travel_jerk" => Some(&mut l.travel_jerk),
-                _ => None,
-            }
-        }
-        ["estimator", "bandwidth", i] => g.estimator.bandwidth.get_mut(i.parse::<usize>().ok()?),
-        _ => None,
+/// Whether `gains` may fly after a change at `path`: a shared section's rows by their rules,
+/// then every controller the change can affect built (which checks its own rows).
+pub fn validate_change(gains: &Gains, path: &str) -> Result<(), String> {
+    let (section, _) = Section::of_path(path).ok_or_else(|| format!("no gain at {path}"))?;
+    if !matches!(section, Section::Controller(_)) {
+        section.validate(gains)?;
     }
+    for kind in affected(section) {
+        crate::control::registry::build(*kind, gains).map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
-/// The controllers a change at `path` can affect: its own section's controller, or every
-/// controller for the shared sections (autopilot, reference, estimator).
-pub fn affected(path: &str) -> &'static [ControllerKind] {
+/// The controllers a change in `section` can affect: its own; every controller for the
+/// autopilot's limits (built into each); none for the reference and the estimator (the
+/// pilot's, not the controllers').
+pub fn affected(section: Section) -> &'static [ControllerKind] {
     let all = &ControllerKind::ALL;
-    let section = path.split('.').next().unwrap_or_default();
-    section
-        .parse::<ControllerKind>()
-        .map_or(all, |k| &all[k.index()..=k.index()])
+    match section {
+        Section::Controller(k) => &all[k.index()..=k.index()],
+        Section::Autopilot => all,
+        Section::Reference | Section::Estimator => &[],
+    }
 }
 
 #[cfg(test)]
@@ -162,10 +141,21 @@ mod tests {
 
     #[test]
     fn a_change_is_validated_by_the_controllers_it_can_affect() {
-        assert_eq!(affected("it2.elevation.k"), [ControllerKind::It2]);
-        assert_eq!(affected("lqr.q.3"), [ControllerKind::Lqr]);
-        assert_eq!(affected("autopilot.signal_limit"), ControllerKind::ALL);
-        assert_eq!(affected("reference.omega_n"), ControllerKind::ALL);
+        let of = |path| affected(Section::of_path(path).expect("a section").0);
+        assert_eq!(of("it2.elevation.k"), [ControllerKind::It2]);
+        assert_eq!(of("lqr.q.3"), [ControllerKind::Lqr]);
+        assert_eq!(of("autopilot.signal_limit"), ControllerKind::ALL);
+        assert!(of("reference.omega_n").is_empty() && of("estimator.bandwidth.0").is_empty());
+        // A shared section's change is checked by its rows' rules instead.
+        let mut g = Gains::default();
+        g.reference.hover.bounds.0 = 1.5;
+        let e = validate_change(&g, "reference.hover.bounds.0").unwrap_err();
+        assert!(e.starts_with("reference.hover.bounds must satisfy"), "{e}");
+        g = Gains::default();
+        g.autopilot.v1_min = 0.0;
+        let e = validate_change(&g, "autopilot.v1_min").unwrap_err();
+        assert_eq!(e, "autopilot.v1_min must be finite and > 0, got 0");
+        assert!(validate_change(&Gains::default(), "bogus.k").is_err());
         assert!(gain_value(&Gains::default(), "it2.nope.k").is_none());
         assert!(gain_value(&Gains::default(), "lqr.q.99").is_none());
         assert!(set_gain(&mut Gains::default(), "pid.elevation.nope", 1.0).is_none());

@@ -1,14 +1,13 @@
 //! The live parameter values: the [`Gains`] the pilot flies with, the active controller and
 //! the vehicle [`Settings`], read and written by table index with every write validated.
 //!
-//! Gains entries are written through a TOML value view of [`Gains`] (TOML, unlike JSON,
-//! carries the infinite rotor limits): serialize, set the field at the entry's path,
-//! deserialize, then build every controller to validate. A write that any step refuses
-//! changes nothing.
+//! A gain entry writes its one typed field ([`slot`]: the spec row at the entry's path) in a
+//! copy of the gains, which its section's rules and the controllers it can affect then
+//! validate; a write that any step refuses changes nothing.
 
 use super::slot::{self, gain_value, set_gain};
 use super::table::{Binding, Kind, PARAMS, ParamDef, Setting};
-use crate::control::registry::{self, ControllerKind, Gains};
+use crate::control::registry::{ControllerKind, Gains};
 use heli_protocol::FlightMode;
 use std::collections::BTreeMap;
 
@@ -242,8 +241,10 @@ impl ParamStore {
         Ok(change)
     }
 
-    /// Set by name.
-    pub fn set_by_name(&mut self, name: &str, value: f64) -> Result<Change, ParamError> {
+    /// Set by name (the tests' shorthand; the protocol and the `--params` file resolve the
+    /// name themselves, reporting an unknown one their own way).
+    #[cfg(test)]
+    pub(crate) fn set_by_name(&mut self, name: &str, value: f64) -> Result<Change, ParamError> {
         let i = self
             .index_of(name)
             .ok_or_else(|| ParamError::Unknown(name.to_string()))?;
@@ -354,14 +355,12 @@ fn check_value(def: &ParamDef, value: f64) -> Result<(), ParamError> {
     }
 }
 
-/// `gains` with the number at `path` replaced by `value`, validated by building every
-/// controller the change can affect.
+/// `gains` with the number at `path` replaced by `value`, validated by its section's rules
+/// and every controller the change can affect ([`slot::validate_change`]).
 fn with_gain(gains: &Gains, path: &str, value: f64) -> Result<Gains, String> {
     let mut next = gains.clone();
     set_gain(&mut next, path, value).ok_or_else(|| format!("no gain at {path}"))?;
-    for kind in slot::affected(path) {
-        registry::build(*kind, &next).map_err(|e| e.to_string())?;
-    }
+    slot::validate_change(&next, path)?;
     Ok(next)
 }
 

@@ -2,14 +2,17 @@
 //! default and meaning, and where it lands (a field of [`Gains`] or a vehicle [`Setting`]).
 //!
 //! This one table feeds the MAVLink parameter protocol, the `--params` file and
-//! `docs/parameters.md`. The controllers' gain rows are not written here: they come from each
-//! controller's spec rows ([`crate::control::spec`]: PARAM name suffix, range, unit, doc),
-//! which also give its validation and the tuner's ranges. Its order is the PARAM_VALUE index order and never depends on
-//! runtime state, so the set a ground station synced stays the same for the whole run.
+//! `docs/parameters.md`. The gain rows are not written here: they come from the spec rows of
+//! each section of the gains ([`crate::control::spec`]: PARAM name suffix, range, unit, doc;
+//! the shared sections REF, AP, EST, then each controller's), which also give the validation
+//! and the tuner's ranges. Only the controller choice and the vehicle settings are rows here.
+//!
+//! Its order is the PARAM_VALUE index order and never depends on runtime state, so the set a
+//! ground station synced stays the same for the whole run.
 //!
 //! [`Gains`]: crate::control::registry::Gains
 
-use crate::control::registry::{ControllerKind, Gains, visit_axes};
+use crate::control::registry::{ControllerKind, Gains, Section, visit_section};
 use crate::control::spec::{Axis, Spec, Visit};
 use std::sync::LazyLock;
 
@@ -92,41 +95,58 @@ pub const FS_ACTIONS: &[(f64, &str)] = &[(0.0, "none"), (1.0, "HOLD"), (4.0, "LA
 /// The table, built once.
 pub static PARAMS: LazyLock<Vec<ParamDef>> = LazyLock::new(build);
 
-/// The PARAM rows of a controller's gains: one per spec row with a PARAM (control::spec),
+/// The PARAM rows of a section of the gains: one per spec row with a PARAM (control::spec),
 /// in row order axis after axis, named `PREFIX_AXIS_SUFFIX` (`PREFIX_SUFFIX` without axes),
-/// bound to `section.axis.field`, described as `what, axis: doc`.
+/// bound to `section.axis.field`, described as `what, axis: doc` (a shared section, without
+/// `what`: the row's doc alone).
 struct GainParams<'a> {
     out: &'a mut Vec<ParamDef>,
-    kind: ControllerKind,
-    prefix: &'a str,
-    what: &'a str,
+    section: Section,
 }
 
 impl Visit for GainParams<'_> {
     fn axis<A>(&mut self, axis: Axis, _: &A, spec: &Spec<A>) {
         // The type-1 ablation's footprint is always 0 (It2Config::type1): no T1 FOU.
-        let skip = if self.kind == ControllerKind::T1 {
+        let skip = if self.section == Section::Controller(ControllerKind::T1) {
             "fou"
         } else {
             ""
         };
+        let (prefix, what) = naming(self.section);
         for r in spec.rows.iter().filter(|r| r.field != skip) {
             let Some(p) = r.param else { continue };
-            let (name, description) = if axis.letter.is_empty() {
-                (
-                    format!("{}_{}", self.prefix, p.suffix),
-                    format!("{}: {}", self.what, r.doc),
-                )
+            let name = if axis.letter.is_empty() {
+                format!("{prefix}_{}", p.suffix)
             } else {
-                (
-                    format!("{}_{}_{}", self.prefix, axis.letter, p.suffix),
-                    format!("{}, {}: {}", self.what, axis.name, r.doc),
-                )
+                format!("{prefix}_{}_{}", axis.letter, p.suffix)
             };
-            let path = format!("{}.{}", self.kind, axis.path(r.field));
+            let description = match (what, axis.name) {
+                ("", _) => r.doc.to_string(),
+                (what, "") => format!("{what}: {}", r.doc),
+                (what, axis) => format!("{what}, {axis}: {}", r.doc),
+            };
+            let path = format!("{}.{}", self.section.name(), axis.path(r.field));
             self.out
                 .push(gain(&name, &path, r.unit, p.min, p.max, &description));
         }
+    }
+}
+
+/// A section's PARAM name prefix and the words its descriptions start with ("" for a shared
+/// section, whose rows' docs say it all).
+fn naming(section: Section) -> (&'static str, &'static str) {
+    match section {
+        Section::Reference => ("REF", ""),
+        Section::Autopilot => ("AP", ""),
+        Section::Estimator => ("EST", ""),
+        Section::Controller(kind) => match kind {
+            ControllerKind::It2 => ("IT2", "it2"),
+            ControllerKind::T1 => ("T1", "t1 (type-1 ablation)"),
+            ControllerKind::Pid => ("PID", "pid"),
+            ControllerKind::Adaptive => ("ADP", "adaptive"),
+            ControllerKind::Asmc => ("ASMC", "asmc"),
+            ControllerKind::Lqr => ("LQR", "lqr"),
+        },
     }
 }
 
@@ -181,106 +201,13 @@ fn build() -> Vec<ParamDef> {
         description: format!("active controller, switched live and bumplessly: {controllers}"),
         binding: Binding::Controller,
     }];
-    t.push(gain(
-        "REF_WN",
-        "reference.omega_n",
-        "rad/s",
-        0.1,
-        50.0,
-        "reference filter natural frequency omega_n (Fig. 3)",
-    ));
-    for (name, path, unit, what) in [
-        (
-            "REF_ACC_E",
-            "elevation_acc",
-            "rad/s^2",
-            "elevation acceleration",
-        ),
-        ("REF_JERK_E", "elevation_jerk", "rad/s^3", "elevation jerk"),
-        ("REF_ACC_T", "travel_acc", "rad/s^2", "travel acceleration"),
-        ("REF_JERK_T", "travel_jerk", "rad/s^3", "travel jerk"),
-    ] {
-        t.push(gain(
-            name,
-            &format!("reference.limits.{path}"),
-            unit,
-            0.001,
-            1000.0,
-            &format!("flight reference: largest {what} (derived from the profile at start)"),
-        ));
-    }
-    t.push(gain(
-        "REF_HOVER_TAU",
-        "reference.hover.tau",
-        "s",
-        0.0,
-        100.0,
-        "flight reference: shortest time constant of the in-flight hover-thrust estimate its limits are scaled with (growing to 2 s); 0 = off (nominal limits)",
-    ));
-    t.push(gain(
-        "AP_SIG_LIM",
-        "autopilot.signal_limit",
-        "N",
-        0.1,
-        1000.0,
-        "saturation of v1, v2, u2",
-    ));
-    t.push(gain(
-        "AP_PITCH_LIM",
-        "autopilot.pitch_limit",
-        "rad",
-        0.01,
-        1.5,
-        "limit on the pitch command |theta*|",
-    ));
-    t.push(gain(
-        "AP_PITCH_WN",
-        "autopilot.pitch_filter_omega",
-        "rad/s",
-        1.0,
-        500.0,
-        "pitch command filter natural frequency",
-    ));
-    t.push(gain(
-        "EST_BW_E",
-        "estimator.bandwidth.0",
-        "rad/s",
-        0.1,
-        1000.0,
-        "rate estimator bandwidth, elevation",
-    ));
-    t.push(gain(
-        "EST_BW_P",
-        "estimator.bandwidth.1",
-        "rad/s",
-        0.1,
-        1000.0,
-        "rate estimator bandwidth, pitch",
-    ));
-    t.push(gain(
-        "EST_BW_T",
-        "estimator.bandwidth.2",
-        "rad/s",
-        0.1,
-        1000.0,
-        "rate estimator bandwidth, travel",
-    ));
     let defaults = Gains::default();
-    for (kind, prefix, what) in [
-        (ControllerKind::It2, "IT2", "it2"),
-        (ControllerKind::T1, "T1", "t1 (type-1 ablation)"),
-        (ControllerKind::Pid, "PID", "pid"),
-        (ControllerKind::Adaptive, "ADP", "adaptive"),
-        (ControllerKind::Asmc, "ASMC", "asmc"),
-        (ControllerKind::Lqr, "LQR", "lqr"),
-    ] {
+    for section in Section::all() {
         let mut v = GainParams {
             out: &mut t,
-            kind,
-            prefix,
-            what,
+            section,
         };
-        visit_axes(kind, &defaults, &mut v);
+        visit_section(section, &defaults, &mut v);
     }
     use Setting::*;
     let hz = (0.0, 100.0);
