@@ -50,7 +50,8 @@ pub fn markdown(store: &ParamStore) -> String {
          gives the rule the law checks (> 0, >= 0, [0, 1)) and, for a controller's gain, the\n\
          narrower range the tuner searches (docs/control.md §8; the shared ones are not tuned).\n\n\
          Every parameter travels as MAV_PARAM_TYPE_REAL32 in PARAM_VALUE / PARAM_SET, in the\n\
-         order below (the index). A set that is not finite, is outside the\n\
+         order below (the index, which holds for one run: across versions a parameter is its\n\
+         name, see docs/protocol.md, Parameters). A set that is not finite, is outside the\n\
          range, is not a whole number where one is needed, or that the rules or the controllers\n\
          refuse is answered with PARAM_VALUE carrying the unchanged value and a STATUSTEXT\n\
          saying why. Accepted values are saved to the `--params` file at once and on\n\

@@ -8,7 +8,11 @@
 //! and the tuner's ranges. Only the controller choice and the vehicle settings are rows here.
 //!
 //! Its order is the PARAM_VALUE index order and never depends on runtime state, so the set a
-//! ground station synced stays the same for the whole run.
+//! ground station synced stays the same for the whole run. Across versions a parameter is its
+//! name, not its index (docs/protocol.md, Parameters): a new parameter goes where its section
+//! lists it (a new gain row with its controller), even though that shifts the later indices;
+//! a name is never renamed, reused or removed unannounced. `names.txt` lists every name in
+//! order, and a test fails until a change updates it deliberately.
 //!
 //! [`Gains`]: crate::control::registry::Gains
 
@@ -261,6 +265,28 @@ mod tests {
             assert!(seen.insert(p.name.clone()), "duplicate {}", p.name);
             assert!(p.min <= p.max, "{}", p.name);
         }
+    }
+
+    #[test]
+    fn parameter_names_change_only_deliberately() {
+        let listed: Vec<&str> = include_str!("names.txt")
+            .lines()
+            .filter(|l| !l.is_empty() && !l.starts_with('#'))
+            .collect();
+        let names: Vec<&str> = PARAMS.iter().map(|p| p.name.as_str()).collect();
+        let gone: Vec<_> = listed.iter().filter(|n| !names.contains(n)).collect();
+        assert!(
+            gone.is_empty(),
+            "parameters renamed or removed: {gone:?}. A --params file or a ground station's \
+             saved parameters naming them lose their values: keep the names, or announce the \
+             change in docs/protocol.md and then remove them from params/names.txt"
+        );
+        let new: Vec<_> = names.iter().filter(|n| !listed.contains(n)).collect();
+        assert!(
+            new.is_empty(),
+            "new parameters {new:?}: add them to params/names.txt where the table lists them"
+        );
+        assert_eq!(names, listed, "params/names.txt is the table's order");
     }
 
     #[test]
