@@ -57,6 +57,25 @@ const SMALL_ANGLE: f64 = 1.0 / 32.0;
 /// physics that covers stage rates up to 7.8 rad/s: nearly every stage of a flight.
 const TINY_ANGLE: f64 = 1.0 / 256.0;
 
+/// Below this increment, rad, an RK4 stage's own cos ε (not carried to the next step) takes
+/// the angle-sum formulas with sin δ and cos δ to δ³ and δ² only. Its error, under δ⁴/24 <
+/// 4·10⁻¹⁴, enters the step's ε̇ times h/3 · G/J_ε (≈ 10⁻³ at 1 kHz) and the angles even
+/// less: under 10⁻¹⁶, a rounding of the state. At 1 kHz physics this covers elevation rates up
+/// to about 1 rad/s (2 rad/s for stages 2 and 3).
+const STAGE_ANGLE: f64 = 1.0 / 1024.0;
+
+/// cos(a + δ) for an RK4 stage, given sin a and cos a: the short series of [`STAGE_ANGLE`]
+/// when |δ| is below it, else as [`small_shift`], else libm on `a + δ`.
+#[inline(always)]
+fn stage_cos((sin_a, cos_a): (f64, f64), a: f64, d: f64) -> f64 {
+    if d.abs() <= STAGE_ANGLE {
+        let d2 = d * d;
+        cos_a * (1.0 - 0.5 * d2) - sin_a * (d - d * d2 * (1.0 / 6.0))
+    } else {
+        small_shift((sin_a, cos_a), d).map_or_else(|| (a + d).cos(), |sc| sc.0.1)
+    }
+}
+
 /// sin and cos of a small angle δ (|δ| ≤ [`SMALL_ANGLE`]) by their Taylor series to δ⁷ and δ⁶
 /// (Horner form, multiplications only); to δ⁵ and δ⁴ when |δ| ≤ [`TINY_ANGLE`].
 #[inline(always)]
@@ -178,8 +197,7 @@ impl Model {
         (ae_prev, ap_prev): (f64, f64),
         sct: (f64, f64),
     ) -> ((f64, f64), (f64, f64)) {
-        let de = s * r_eps;
-        let cos_eps = small_shift(x.se, de).map_or_else(|| (x.eps + de).cos(), |sc| sc.0.1);
+        let cos_eps = stage_cos(x.se, x.eps, s * r_eps);
         let r = (x.rates.0 + s * ae_prev, x.rates.1 + s * ap_prev);
         (r, self.accelerations(x.thrust, d, cos_eps, sct))
     }
@@ -201,7 +219,8 @@ impl Model {
     /// θ₊ = θ + 2δ₃, θ̇₊ = θ̇ + h a_θ. Each stage's and the end's sine and cosine come from the
     /// start's by the angle-sum formulas with a Taylor series for the small increment
     /// (`small_shift`), accurate to rounding: no libm call at all for increments below
-    /// [`SMALL_ANGLE`]. Results differ from the textbook step with libm on every stage in the
+    /// [`SMALL_ANGLE`]; a stage's own cos ε, which is not carried, by a shorter series below
+    /// [`STAGE_ANGLE`] (`stage_cos`). Results differ from the textbook step with libm on every stage in the
     /// last bits only (property-tested).
     #[inline(always)]
     pub fn rk4_step_trig(&self, x: &State, trig: &Trig, u: &Inputs, h: f64) -> (State, Trig) {
