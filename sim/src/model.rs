@@ -57,22 +57,23 @@ const SMALL_ANGLE: f64 = 1.0 / 32.0;
 /// physics that covers stage rates up to 7.8 rad/s: nearly every stage of a flight.
 const TINY_ANGLE: f64 = 1.0 / 256.0;
 
-/// Below this increment, rad, an RK4 stage's own cos ε (not carried to the next step) takes
-/// the angle-sum formulas with sin δ and cos δ to δ³ and δ² only. Its error, under δ⁴/24 <
-/// 4·10⁻¹⁴, enters the step's ε̇ times h/3 · G/J_ε (≈ 10⁻³ at 1 kHz) and the angles even
-/// less: under 10⁻¹⁶, a rounding of the state. At 1 kHz physics this covers elevation rates up
-/// to about 1 rad/s (2 rad/s for stages 2 and 3).
+/// Below this increment, rad, the trigonometry an RK4 stage uses only itself (cos ε of
+/// stages 2–4, sin θ and cos θ of stage 2: not carried to the next step) takes the angle-sum
+/// formulas with sin δ and cos δ to δ³ and δ² only. Its error, under δ⁴/24 < 4·10⁻¹⁴, enters
+/// the step's rates times h/3 · (G/J_ε or a_ε u1 or a_ψ u1) (≈ 10⁻³ at 1 kHz) and the angles
+/// even less: under 10⁻¹⁶, a rounding of the state. At 1 kHz physics this covers rates up to
+/// about 1 rad/s (2 rad/s for stages 2 and 3).
 const STAGE_ANGLE: f64 = 1.0 / 1024.0;
 
-/// cos(a + δ) for an RK4 stage, given sin a and cos a: the short series of [`STAGE_ANGLE`]
-/// when |δ| is below it, else as [`small_shift`], else libm on `a + δ`.
+/// sin and cos of a + δ for an RK4 stage, given those of a: the short series of
+/// [`STAGE_ANGLE`] when |δ| is below it, else as [`small_shift`], else libm on `a + δ`.
 #[inline(always)]
-fn stage_cos((sin_a, cos_a): (f64, f64), a: f64, d: f64) -> f64 {
+fn stage_sin_cos(sc: (f64, f64), a: f64, d: f64) -> (f64, f64) {
     if d.abs() <= STAGE_ANGLE {
         let d2 = d * d;
-        cos_a * (1.0 - 0.5 * d2) - sin_a * (d - d * d2 * (1.0 / 6.0))
+        rotate(sc, (d - d * d2 * (1.0 / 6.0), 1.0 - 0.5 * d2))
     } else {
-        small_shift((sin_a, cos_a), d).map_or_else(|| (a + d).cos(), |sc| sc.0.1)
+        small_shift(sc, d).map_or_else(|| (a + d).sin_cos(), |s| s.0)
     }
 }
 
@@ -197,7 +198,7 @@ impl Model {
         (ae_prev, ap_prev): (f64, f64),
         sct: (f64, f64),
     ) -> ((f64, f64), (f64, f64)) {
-        let cos_eps = stage_cos(x.se, x.eps, s * r_eps);
+        let cos_eps = stage_sin_cos(x.se, x.eps, s * r_eps).1;
         let r = (x.rates.0 + s * ae_prev, x.rates.1 + s * ap_prev);
         (r, self.accelerations(x.thrust, d, cos_eps, sct))
     }
@@ -219,8 +220,8 @@ impl Model {
     /// θ₊ = θ + 2δ₃, θ̇₊ = θ̇ + h a_θ. Each stage's and the end's sine and cosine come from the
     /// start's by the angle-sum formulas with a Taylor series for the small increment
     /// (`small_shift`), accurate to rounding: no libm call at all for increments below
-    /// [`SMALL_ANGLE`]; a stage's own cos ε, which is not carried, by a shorter series below
-    /// [`STAGE_ANGLE`] (`stage_cos`). Results differ from the textbook step with libm on every stage in the
+    /// [`SMALL_ANGLE`]; what a stage uses only itself (not carried) by a shorter series
+    /// below [`STAGE_ANGLE`] (`stage_sin_cos`). Results differ from the textbook step with libm on every stage in the
     /// last bits only (property-tested).
     #[inline(always)]
     pub fn rk4_step_trig(&self, x: &State, trig: &Trig, u: &Inputs, h: f64) -> (State, Trig) {
@@ -239,10 +240,9 @@ impl Model {
         let h2 = h / 2.0;
         // The pitch of each stage: θ + h/2 θ̇, then twice θ + δ₃ with δ₃ = h/2 (θ̇ + h/2 a_θ).
         let theta_rate = x_dt + h2 * a_theta;
-        let shifted = |dt: f64| small_shift(st, dt);
-        let st2 = shifted(h2 * x_dt).map_or_else(|| (theta + h2 * x_dt).sin_cos(), |s| s.0);
+        let st2 = stage_sin_cos(st, theta, h2 * x_dt);
         let d3 = h2 * theta_rate;
-        let (st3, st4) = match shifted(d3) {
+        let (st3, st4) = match small_shift(st, d3) {
             Some((st3, (sd, cd))) => (st3, rotate(st, (2.0 * sd * cd, 1.0 - 2.0 * sd * sd))),
             None => ((theta + d3).sin_cos(), (theta + 2.0 * d3).sin_cos()),
         };
