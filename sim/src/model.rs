@@ -78,9 +78,10 @@ fn stage_sin_cos(sc: (f64, f64), a: f64, d: f64) -> (f64, f64) {
 }
 
 /// sin and cos of a small angle δ (|δ| ≤ [`SMALL_ANGLE`]) by their Taylor series to δ⁷ and δ⁶
-/// (Horner form, multiplications only); to δ⁵ and δ⁴ when |δ| ≤ [`TINY_ANGLE`].
+/// (Horner form, multiplications only); to δ⁵ and δ⁴ when |δ| ≤ [`TINY_ANGLE`]; `None` for
+/// a larger (or NaN) δ.
 #[inline(always)]
-fn small_sin_cos(d: f64) -> (f64, f64) {
+fn small_sin_cos(d: f64) -> Option<(f64, f64)> {
     const S3: f64 = -1.0 / 6.0;
     const S5: f64 = 1.0 / 120.0;
     const S7: f64 = -1.0 / 5040.0;
@@ -88,13 +89,17 @@ fn small_sin_cos(d: f64) -> (f64, f64) {
     const C4: f64 = 1.0 / 24.0;
     const C6: f64 = -1.0 / 720.0;
     let d2 = d * d;
-    if d.abs() <= TINY_ANGLE {
-        (d + d * d2 * (S3 + d2 * S5), 1.0 + d2 * (C2 + d2 * C4))
-    } else {
-        (
+    // The common case first: one comparison on the way to the short series.
+    let a = d.abs();
+    if a <= TINY_ANGLE {
+        Some((d + d * d2 * (S3 + d2 * S5), 1.0 + d2 * (C2 + d2 * C4)))
+    } else if a <= SMALL_ANGLE {
+        Some((
             d + d * d2 * (S3 + d2 * (S5 + d2 * S7)),
             1.0 + d2 * (C2 + d2 * (C4 + d2 * C6)),
-        )
+        ))
+    } else {
+        None
     }
 }
 
@@ -103,12 +108,7 @@ fn small_sin_cos(d: f64) -> (f64, f64) {
 /// (sin δ, cos δ).
 #[inline(always)]
 fn small_shift((sin_a, cos_a): (f64, f64), d: f64) -> Option<((f64, f64), (f64, f64))> {
-    if d.abs() <= SMALL_ANGLE {
-        let (sd, cd) = small_sin_cos(d);
-        Some((rotate((sin_a, cos_a), (sd, cd)), (sd, cd)))
-    } else {
-        None
-    }
+    small_sin_cos(d).map(|(sd, cd)| (rotate((sin_a, cos_a), (sd, cd)), (sd, cd)))
 }
 
 /// sin and cos of a + δ from those of a and of δ (the angle-sum formulas).
@@ -350,7 +350,7 @@ mod tests {
     fn small_angle_series_is_accurate_to_rounding_up_to_the_threshold() {
         for k in -1000..=1000 {
             let d = SMALL_ANGLE * f64::from(k) / 1000.0;
-            let (s, c) = small_sin_cos(d);
+            let (s, c) = small_sin_cos(d).expect("within SMALL_ANGLE");
             assert!(
                 (s - d.sin()).abs() <= 2.0 * f64::EPSILON * d.abs().max(f64::MIN_POSITIVE),
                 "sin {d}"
