@@ -251,6 +251,48 @@ fn montecarlo_is_deterministic_across_thread_counts() {
 }
 
 #[test]
+fn montecarlo_draw_flies_one_draw_as_the_study_flew_it_and_writes_its_series() {
+    let dir = TempDir::new("mc-draw");
+    let s = tiny_scenario(&dir.0);
+    let common = [
+        "montecarlo",
+        "--seed",
+        "3",
+        "--scenario",
+        &s,
+        "--controller",
+        "it2",
+    ];
+    let all = heli(&[&common[..], &["--runs", "6", "--draws"]].concat(), None);
+    assert!(all.status.success(), "{}", stderr(&all));
+    let text = stdout(&all);
+    let first = text.lines().next().expect("some draw of six is feasible");
+    let v: serde_json::Value = serde_json::from_str(first).unwrap();
+    let index = v["draw"].to_string();
+    let out = dir.0.join("one");
+    let out_arg = out.display().to_string();
+    let one = heli(
+        &[&common[..], &["--draw", &index, "--out", &out_arg]].concat(),
+        None,
+    );
+    assert!(one.status.success(), "{}", stderr(&one));
+    assert_eq!(
+        stdout(&one).trim_end(),
+        first,
+        "the same run as in the study"
+    );
+    let stem = format!("draw{index}_paper_it2");
+    let csv = std::fs::read_to_string(out.join(format!("{stem}.csv"))).unwrap();
+    assert!(csv.starts_with("t,elevation,pitch,travel,"));
+    assert_eq!(csv.lines().count(), 101, "header and 100 ticks");
+    for f in [format!("{stem}.png"), format!("{stem}_weights.png")] {
+        assert!(out.join(&f).metadata().unwrap().len() > 1000, "{f}");
+    }
+    let no_draw = heli(&["montecarlo", "--runs", "2", "--out", &out_arg], None);
+    assert_eq!(no_draw.status.code(), Some(2), "--out needs --draw");
+}
+
+#[test]
 fn montecarlo_refuses_bad_settings_naming_them() {
     for (args, needle) in [
         (vec!["montecarlo", "--runs", "2", "--spread", "1.5"], "1.5"),

@@ -2,20 +2,21 @@
 //! disturbances (distribution: `crate::eval::montecarlo`), on all cores,
 //! deterministic per seed.
 
-use super::{gains_file, gains_under, progress_bar};
+use super::{file_part, gains_file, gains_under, progress_bar};
 use crate::control::registry::ControllerKind;
 use crate::eval::montecarlo::{MonteCarlo, render};
+use crate::eval::{plot, series};
 use anyhow::Context as _;
 use heli_sim::{HeliParams, Profile, Scenario};
 use std::io::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `montecarlo`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Number of random draws; every controller flies each
-    #[arg(long, value_name = "N")]
-    pub runs: usize,
+    #[arg(long, value_name = "N", required_unless_present = "draw")]
+    pub runs: Option<usize>,
     /// Seed of the draws (run i depends only on the seed and i)
     #[arg(long, default_value_t = 0, value_name = "S")]
     pub seed: u64,
@@ -46,6 +47,14 @@ pub struct Args {
     /// lines: the draw's parameter factors, disturbances, outcome and end errors
     #[arg(long)]
     pub draws: bool,
+    /// Fly only draw N of the seed (whatever its feasibility) with each controller and print
+    /// its `--draws` line; with `--out`, also its CSV time series and PNG figures
+    #[arg(long, value_name = "N", conflicts_with_all = ["draws", "json"])]
+    pub draw: Option<usize>,
+    /// With `--draw`: write `draw<N>_<profile>_<controller>.csv`, `.png` and `_weights.png`
+    /// into this directory
+    #[arg(long, value_name = "DIR", requires = "draw")]
+    pub out: Option<PathBuf>,
 }
 
 /// Build the study the arguments ask for.
@@ -67,7 +76,10 @@ pub fn study(args: &Args) -> anyhow::Result<MonteCarlo> {
         }
     }
     let mc = MonteCarlo {
-        runs: args.runs,
+        // One draw alone: the runs before it are not flown (a draw depends only on its index).
+        runs: args
+            .draw
+            .map_or(args.runs.unwrap_or(0), |i| i.saturating_add(1)),
         seed: args.seed,
         spread: args.spread,
         disturbance: args.disturbance,
@@ -84,6 +96,9 @@ pub fn study(args: &Args) -> anyhow::Result<MonteCarlo> {
 /// Run `montecarlo`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mc = study(&args)?;
+    if let Some(index) = args.draw {
+        return fly_one(&mc, index, args.out.as_deref());
+    }
     let pb = progress_bar((mc.runs * mc.controllers.len()) as u64, "runs");
     let mut stdout = std::io::stdout().lock();
     if args.draws {
@@ -101,6 +116,47 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         writeln!(stdout, "{}", serde_json::to_string(&report)?)?;
     } else {
         write!(stdout, "{}", render(&report))?;
+    }
+    stdout.flush()?;
+    Ok(())
+}
+
+/// `--draw N [--out DIR]`: one draw, every controller asked, its line and its series.
+fn fly_one(mc: &MonteCarlo, index: usize, out: Option<&Path>) -> anyhow::Result<()> {
+    if let Some(dir) = out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("--out {}: cannot create the directory", dir.display()))?;
+    }
+    let mut stdout = std::io::stdout().lock();
+    for &c in &mc.controllers {
+        let (feasibility, r) = mc
+            .fly_draw(index, c)
+            .with_context(|| format!("draw {index} with {c}"))?;
+        let line = mc.flown_draw(c, index, &r.metrics, &feasibility);
+        writeln!(stdout, "{}", serde_json::to_string(&line)?)?;
+        let Some(dir) = out else { continue };
+        let stem = format!(
+            "draw{index}_{}_{}",
+            file_part(&mc.profile.name),
+            file_part(c.name())
+        );
+        let csv = dir.join(format!("{stem}.csv"));
+        let mut w = std::io::BufWriter::new(
+            std::fs::File::create(&csv).with_context(|| format!("creating {}", csv.display()))?,
+        );
+        series::write_csv(&mut w, &r.samples)
+            .and_then(|()| w.flush())
+            .with_context(|| format!("writing {}", csv.display()))?;
+        let title = format!(
+            "draw {index} (seed {}) · {} · {c}",
+            mc.seed, mc.profile.name
+        );
+        plot::run_figure(&dir.join(format!("{stem}.png")), &title, &r.samples)?;
+        plot::weights_figure(
+            &dir.join(format!("{stem}_weights.png")),
+            &format!("{title}: adapted weights"),
+            &r.samples,
+        )?;
     }
     stdout.flush()?;
     Ok(())

@@ -166,8 +166,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.explain {
         use crate::eval::tune::{breakdown, training_set, validation_set};
         for (set, cases) in [
-            ("training", training_set(&profiles)?),
-            ("validation", validation_set(&profiles)?),
+            ("training", training_set(&profiles, &base)?),
+            ("validation", validation_set(&profiles, &base)?),
         ] {
             let before = breakdown(args.controller, &base, &cases);
             let after = breakdown(args.controller, &report.gains, &cases);

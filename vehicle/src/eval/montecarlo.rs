@@ -26,7 +26,7 @@
 //! envelope exceeded and recovered, or diverged.
 
 use super::metrics::{Metrics, Outcome};
-use super::run::{RunSpec, gains_for_profile, run};
+use super::run::{RunResult, RunSpec, gains_for_profile, run};
 use super::trim::{Envelope, Infeasible, Margins, ReferenceDemand, feasibility};
 use crate::control::registry::{self, ControllerKind, Gains};
 use heli_sim::{Axis, Disturbance, DisturbanceKind, HeliParams, Profile, Scenario};
@@ -208,6 +208,20 @@ pub fn percentiles(values: impl IntoIterator<Item = f64>) -> Percentiles {
     }
 }
 
+/// The flight envelope a draw is classified against: `profile`'s limits with the autopilot
+/// and flight reference `gains` fly it with ([`gains_for_profile`]).
+pub fn envelope(gains: &Gains, profile: &Profile) -> Envelope {
+    let g = gains_for_profile(gains, profile);
+    Envelope {
+        reference: g.reference.limits.map(|limits| ReferenceDemand {
+            limits,
+            autopilot: g.autopilot,
+            adaptive: g.reference.hover.enabled(),
+        }),
+        ..Envelope::of(profile, &g.autopilot)
+    }
+}
+
 /// The draw of run `index` (see the module docs for the distribution).
 pub fn draw(
     seed: u64,
@@ -287,15 +301,7 @@ impl MonteCarlo {
 
     /// The flight envelope of this study's profile and autopilot.
     pub fn envelope(&self) -> Envelope {
-        let g = gains_for_profile(&self.gains, &self.profile);
-        Envelope {
-            reference: g.reference.limits.map(|limits| ReferenceDemand {
-                limits,
-                autopilot: g.autopilot,
-                adaptive: g.reference.hover.enabled(),
-            }),
-            ..Envelope::of(&self.profile, &g.autopilot)
-        }
+        envelope(&self.gains, &self.profile)
     }
 
     /// Whether draw `d` is feasible (its plant with the scenario's factors, its disturbances
@@ -314,17 +320,9 @@ impl MonteCarlo {
     /// called once per run (flown or skipped as infeasible).
     pub fn fly(&self, progress: &(dyn Fn() + Sync)) -> anyhow::Result<Flown> {
         self.validate()?;
-        let d = self.scenario.duration;
-        let draws: Vec<(Draw, Scenario)> = (0..self.runs as u64)
+        let draws: Vec<(Draw, Scenario)> = (0..self.runs)
             .map(|i| {
-                let dr = draw(
-                    self.seed,
-                    i,
-                    self.spread,
-                    self.disturbance,
-                    &self.nominal,
-                    d,
-                );
+                let dr = self.draw(i);
                 let s = self.scenario_for(&dr);
                 (dr, s)
             })
@@ -408,56 +406,88 @@ pub struct FlownDraw {
 }
 
 impl MonteCarlo {
+    /// The draw of run `index` of this study.
+    pub fn draw(&self, index: usize) -> Draw {
+        draw(
+            self.seed,
+            index as u64,
+            self.spread,
+            self.disturbance,
+            &self.nominal,
+            self.scenario.duration,
+        )
+    }
+
     /// Every flown (feasible) draw of `flown` with its outcome, controller by controller.
     pub fn flown_draws(&self, flown: &Flown) -> Vec<FlownDraw> {
-        let n = &self.nominal;
         let mut out = Vec::new();
         for (c, ms) in self.controllers.iter().zip(&flown.metrics) {
             for (i, m) in ms.iter().enumerate() {
                 let Some(m) = m else { continue };
-                let outcome = Outcome::of(m);
-                let d = draw(
-                    self.seed,
-                    i as u64,
-                    self.spread,
-                    self.disturbance,
-                    n,
-                    self.scenario.duration,
-                );
-                let p = self.scenario.plant_params(&d.params);
-                let q = &d.params;
-                out.push(FlownDraw {
-                    controller: c.name().to_string(),
-                    draw: i,
-                    outcome,
-                    factors: [
-                        q.m_h / n.m_h,
-                        q.m_w / n.m_w,
-                        q.l_a / n.l_a,
-                        q.l_w / n.l_w,
-                        q.l_h / n.l_h,
-                        q.j_elevation / n.j_elevation,
-                        q.j_pitch / n.j_pitch,
-                        q.j_travel / n.j_travel,
-                    ],
-                    gravity_torque: p.gravity_torque(),
-                    hover_thrust: p.hover_thrust(),
-                    disturbances: d
-                        .disturbances
-                        .iter()
-                        .map(|x| match x.kind {
-                            DisturbanceKind::Acceleration { magnitude, .. }
-                            | DisturbanceKind::Displacement { magnitude } => (x.t, magnitude),
-                        })
-                        .collect(),
-                    last_second_error: m.last_second_error,
-                    reference_limited: flown.feasibility[i].reference,
-                    pitch_exceeded: m.pitch_exceeded,
-                    faults: m.faults,
-                });
+                out.push(self.flown_draw(*c, i, m, &flown.feasibility[i]));
             }
         }
         out
+    }
+
+    /// Draw `index` flown by `controller` with `metrics`, described for `--draws`.
+    pub fn flown_draw(
+        &self,
+        controller: ControllerKind,
+        index: usize,
+        m: &Metrics,
+        feasibility: &Infeasible,
+    ) -> FlownDraw {
+        let n = &self.nominal;
+        let d = self.draw(index);
+        let p = self.scenario.plant_params(&d.params);
+        let q = &d.params;
+        FlownDraw {
+            controller: controller.name().to_string(),
+            draw: index,
+            outcome: Outcome::of(m),
+            factors: [
+                q.m_h / n.m_h,
+                q.m_w / n.m_w,
+                q.l_a / n.l_a,
+                q.l_w / n.l_w,
+                q.l_h / n.l_h,
+                q.j_elevation / n.j_elevation,
+                q.j_pitch / n.j_pitch,
+                q.j_travel / n.j_travel,
+            ],
+            gravity_torque: p.gravity_torque(),
+            hover_thrust: p.hover_thrust(),
+            disturbances: d
+                .disturbances
+                .iter()
+                .map(|x| match x.kind {
+                    DisturbanceKind::Acceleration { magnitude, .. }
+                    | DisturbanceKind::Displacement { magnitude } => (x.t, magnitude),
+                })
+                .collect(),
+            last_second_error: m.last_second_error,
+            reference_limited: feasibility.reference,
+            pitch_exceeded: m.pitch_exceeded,
+            faults: m.faults,
+        }
+    }
+
+    /// Fly draw `index` alone with `controller`, recording its time series (for
+    /// `montecarlo --draw N --out DIR`: what one failing draw did). Flown whatever its
+    /// feasibility, which is returned beside it; identical to that draw's run in [`Self::fly`].
+    pub fn fly_draw(
+        &self,
+        index: usize,
+        controller: ControllerKind,
+    ) -> anyhow::Result<(Infeasible, RunResult)> {
+        let d = self.draw(index);
+        let scenario = self.scenario_for(&d);
+        let mut spec = RunSpec::new(&scenario, &self.profile, controller, &self.gains);
+        spec.nominal = d.params;
+        spec.seed = d.noise_seed;
+        spec.record = true;
+        Ok((self.feasibility(&d), run(&spec)?))
     }
 }
 

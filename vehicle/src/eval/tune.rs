@@ -9,9 +9,10 @@
 //! ×0.67 margin test; docs/control.md §8); the paper's disturbance test; the step sequence
 //! (sim/scenarios/extra/sequence.toml) under the flight reference; 16 fixed feasible Monte
 //! Carlo draws (±20 % on every parameter, random acceleration disturbances up to 1 rad/s²,
-//! their own noise seeds; `montecarlo::draw` with seed 101) under the flight reference; and
-//! three margin tests of the nominal flight: loop gain ×0.67 and ×1.5 (every rotor force
-//! scaled) and 20 ms of extra delay. Noise: the profile's own.
+//! their own noise seeds; the first draws of `montecarlo::draw` with seed 101 that
+//! `montecarlo`'s classifier finds feasible for the profile and the base gains' envelope)
+//! under the flight reference; and three margin tests of the nominal flight: loop gain ×0.67
+//! and ×1.5 (every rotor force scaled) and 20 ms of extra delay. Noise: the profile's own.
 //!
 //! **Cost of one run** ([`run_cost`]), T its duration in s:
 //!
@@ -24,7 +25,8 @@
 //! The objective is the weighted mean over the cases: weight 1 for each scenario, 2 shared by
 //! the 16 draws, 1 shared by the three margin tests.
 //!
-//! **Validation set** ([`validation_set`]), never tuned on: 16 other draws (seed 202), a
+//! **Validation set** ([`validation_set`]), never tuned on: 16 other feasible draws (seed
+//! 202; `montecarlo` reports seed 0), a
 //! seeded random six-item sequence (elevation −5…25°, travel changes 30–120°, 10 s apart), the
 //! disturbance test and mass ×0.7 and ×1.4, all under the flight reference.
 //!
@@ -43,8 +45,9 @@
 //! evaluations per free gain (`--budget-per-gain`), so a 16-gain `it2` gets 16/9 of a 9-gain
 //! `pid`'s budget.
 
-use super::montecarlo::draw;
+use super::montecarlo::{draw, envelope};
 use super::run::{ReferenceKind, RunExtras, RunResult, RunSpec, run_with_extras};
+use super::trim::{Margins, feasibility};
 use crate::control::registry::{self, ControllerKind, Gains};
 use crate::control::{FreeGain, Tunable};
 use heli_sim::{HeliParams, Profile, Scenario, SetStep};
@@ -134,19 +137,32 @@ pub fn feasible(params: &HeliParams, profile: &Profile) -> bool {
     hover > 1.0 && hover <= 0.9 * 2.0 * profile.rotors.thrust_max
 }
 
-/// The first `n` feasible draws of `seed` (±20 %, disturbances up to 1 rad/s²) as cases.
-fn draws(seed: u64, n: usize, profile: &Profile, base: &Scenario, weight: f64) -> Vec<Case> {
+/// The first `n` draws of `seed` (±20 %, disturbances up to 1 rad/s²) that `montecarlo`
+/// classifies as feasible under `profile` flown with `gains` (trim under every disturbance
+/// set and the reference test: `eval::trim`), as cases. Under `rig` only about one draw in
+/// ten is; a plant no controller can fly costs every controller the same and teaches the
+/// search nothing.
+fn draws(
+    seed: u64,
+    n: usize,
+    profile: &Profile,
+    gains: &Gains,
+    base: &Scenario,
+    weight: f64,
+) -> Vec<Case> {
+    let env = envelope(gains, profile);
     let mut out = Vec::with_capacity(n);
-    for i in 0..(50 * n as u64) {
+    for i in 0..(100 * n as u64) {
         if out.len() == n {
             break;
         }
         let d = draw(seed, i, 0.2, 1.0, &HeliParams::default(), base.duration);
-        if !feasible(&base.plant_params(&d.params), profile) {
-            continue;
-        }
         let mut scenario = base.clone();
         scenario.disturbances.extend(d.disturbances.iter().copied());
+        let plant = scenario.plant_params(&d.params);
+        if feasibility(&plant, &scenario, &env, &Margins::default()).any() {
+            continue;
+        }
         let mut c = Case::new(
             &format!("draw{seed}.{i}"),
             &scenario,
@@ -194,8 +210,9 @@ pub fn random_sequence(seed: u64, items: usize) -> anyhow::Result<Scenario> {
     Ok(s)
 }
 
-/// The training set under each profile (see the module docs).
-pub fn training_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
+/// The training set under each profile, its draws classified with `gains` (see the module
+/// docs).
+pub fn training_set(profiles: &[Profile], gains: &Gains) -> anyhow::Result<Vec<Case>> {
     use ReferenceKind::{Flight, Paper};
     let mut out = Vec::new();
     let nominal = Scenario::builtin("nominal")?;
@@ -218,7 +235,7 @@ pub fn training_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
             Paper,
         ));
         out.push(Case::new("sequence+flight", &sequence()?, p, Flight));
-        out.extend(draws(101, DRAWS, p, &nominal, 2.0 / DRAWS as f64));
+        out.extend(draws(101, DRAWS, p, gains, &nominal, 2.0 / DRAWS as f64));
         for (label, gain, delay) in [
             ("gain0.67", 0.67, 0),
             ("gain1.5", 1.5, 0),
@@ -232,13 +249,14 @@ pub fn training_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
     Ok(out)
 }
 
-/// The held-out validation set under each profile (see the module docs).
-pub fn validation_set(profiles: &[Profile]) -> anyhow::Result<Vec<Case>> {
+/// The held-out validation set under each profile, its draws classified with `gains` (see
+/// the module docs).
+pub fn validation_set(profiles: &[Profile], gains: &Gains) -> anyhow::Result<Vec<Case>> {
     use ReferenceKind::Flight;
     let mut out = Vec::new();
     let nominal = Scenario::builtin("nominal")?;
     for p in profiles {
-        out.extend(draws(202, DRAWS, p, &nominal, 2.0 / DRAWS as f64));
+        out.extend(draws(202, DRAWS, p, gains, &nominal, 2.0 / DRAWS as f64));
         out.push(Case::new(
             "random-sequence",
             &random_sequence(7, 6)?,
@@ -389,8 +407,8 @@ pub fn tune(
     seed: u64,
     progress: &mut dyn FnMut(usize, f64),
 ) -> anyhow::Result<TuneReport> {
-    let cases = training_set(profiles)?;
-    let held_out = validation_set(profiles)?;
+    let cases = training_set(profiles, base)?;
+    let held_out = validation_set(profiles, base)?;
     let (start, from) = starting_point(controller, base, &cases);
     let share = (budget / RESTARTS).max(1);
     let mut best: Option<TuneReport> = None;
@@ -551,7 +569,8 @@ mod tests {
     fn training_set_holds_the_listed_cases_and_only_feasible_plants() {
         let paper = Profile::builtin("paper").unwrap();
         let rig = Profile::builtin("rig").unwrap();
-        let cases = training_set(&[paper, rig.clone()]).unwrap();
+        let gains = Gains::default();
+        let cases = training_set(&[paper.clone(), rig.clone()], &gains).unwrap();
         let labels: Vec<&str> = cases.iter().map(|c| c.label.as_str()).collect();
         for l in [
             "paper/nominal",
@@ -576,14 +595,16 @@ mod tests {
                 .count();
             assert_eq!(n, DRAWS);
         }
-        assert!(
-            cases
-                .iter()
-                .filter(|c| c.label.contains("draw"))
-                .all(|c| feasible(&c.nominal, &rig) || c.profile.name == "paper")
-        );
+        // Every draw is one `montecarlo` classifies as feasible (the rig's first feasible
+        // draw of seed 101 is its 10th: an unclassified set would be mostly impossible plants).
+        for c in cases.iter().filter(|c| c.label.contains("draw")) {
+            let plant = c.scenario.plant_params(&c.nominal);
+            let env = envelope(&gains, &c.profile);
+            let why = feasibility(&plant, &c.scenario, &env, &Margins::default());
+            assert!(!why.any(), "{}: {why:?}", c.label);
+        }
         // Validation draws are other draws.
-        let v = validation_set(&[Profile::builtin("paper").unwrap()]).unwrap();
+        let v = validation_set(&[paper], &gains).unwrap();
         assert!(v.iter().all(|c| !labels.contains(&c.label.as_str())));
     }
 }
