@@ -1,9 +1,9 @@
 """Seeded random missions of NAV_ATTITUDE_TIME items flown by the default controller over
 MAVLink (issue 7's target): elevation −5…25°, travel changes of 30–120°, 10 s per item. Every
-item must be reached, and settled (elevation within 0.02 rad, 0.05 under `rig`: see
-ELEVATION_BAND; travel within 0.035 rad) when its time is up, i.e. before the next one starts;
-the pitch stays within 1.0 rad under `paper` and below the ±32° stops under `rig` (see
-PITCH_LIMIT). Flown with a fixed seed list, so a failure
+item must be reached, and settled (elevation within 0.02 rad, travel within 0.035 rad) when its
+time is up, i.e. before the next one starts; the pitch stays within 1.0 rad under `paper` and
+inside the rig's ±32° stops with a margin under `rig` (see PITCH_LIMIT). Flown with a fixed seed
+list, so a failure
 replays exactly, at `--speed 20` rather than `max`: at lockstep speed the vehicle's clock runs so
 far ahead of a Python ground station that the upload's item timeout (0.25 s of vehicle time,
 5 retries) cancels the upload before the items arrive. Even at 20x that timeout is 75 ms of wall
@@ -24,18 +24,15 @@ SPEED = 20
 UPLOAD_ATTEMPTS = 5
 ITEMS = 6
 HOLD_S = 10.0
-# Largest |pitch| allowed: issue 7's target, 1.0 rad under `paper`. Under `rig` the target (inside
-# the ±32° = 0.5585 rad stops with margin: the autopilot commands at most 0.9 of them) is not met
-# on every run: seed 2 reached 0.552 rad in 2 of 4 runs (seeds 1 and 3 stay below 0.503), when
-# `it2`'s elevation law drops v1 to its floor for a few periods and eq. 6's pitch command jumps
-# to its limit (docs/control.md §8). Asserted: the stops are never reached.
-PITCH_LIMIT = {"paper": 1.0, "rig": 0.5585}
-# Elevation band an item must be settled in when its time is up. Issue 7's target is 0.02 rad;
-# under `rig` it is not met on every seed yet: with the adaptive flight reference seeds 1 and 3
-# settle within 0.02 rad, seed 2's second item (-2.3° -> 17.1°, a climb at the rig's 0.18 rad/s²
-# elevation limit) ends 0.022-0.024 rad below it (`it2`'s elevation offset under the reference,
-# not the reference: that has arrived). The rig is held to 0.05 rad (docs/control.md §8).
-ELEVATION_BAND = {"paper": 0.02, "rig": 0.05}
+# Largest |pitch| allowed: issue 7's target, 1.0 rad under `paper`; under `rig` inside the ±32° =
+# 0.5585 rad stops with the autopilot's margin: 0.9 of them (0.503 rad), the pitch command limit.
+# (With the rig's 25-weight elevation law before the gravity term, seed 2 touched 0.552 rad: the
+# elevation law dropped v1 to its floor and eq. 6 commanded the limit; docs/control.md §8.)
+PITCH_LIMIT = {"paper": 1.0, "rig": 0.9 * 0.5585}
+# Bands an item must be settled in when its time is up (issue 7's target, both profiles; the
+# rig's seed 2 ended its climbs 0.022-0.031 rad low before the gravity term), rad.
+ELEVATION_BAND = 0.02
+TRAVEL_BAND = 0.035
 
 
 def random_mission(seed):
@@ -94,7 +91,7 @@ def test_random_mission_is_flown_item_by_item(vehicle, profile, seed):
     for (seq, att), (e, t) in zip(reached, mission):
         de = att.roll - math.radians(e)
         dt = wrap(att.yaw - math.radians(t))
-        assert abs(de) < ELEVATION_BAND[profile] and abs(dt) < 0.035, (
+        assert abs(de) < ELEVATION_BAND and abs(dt) < TRAVEL_BAND, (
             f"item {seq} ({e:.1f}°, {t:.1f}°) not settled when its time was up: "
             f"elevation off {de:+.4f} rad, travel off {dt:+.4f} rad; mission {mission}")
     assert max_pitch < PITCH_LIMIT[profile], f"|pitch| reached {max_pitch:.3f} rad"
