@@ -4,7 +4,8 @@
 # (vehicle/src/eval/tune.rs: one objective over a fixed training set, a held-out validation
 # set reported) with the same effort per free gain, under each built-in profile, once per
 # seed. Every seed starts from the same fixed file, vehicle/gains/seeds/<profile>-start.toml
-# (the gains the previous retune checked in), and writes vehicle/gains/seeds/<profile>-seed<S>.toml;
+# (the gains the previous retune checked in; the rig's of December 18 with the gravity structure
+# switched on by scripts/gravity-start.py), and writes vehicle/gains/seeds/<profile>-seed<S>.toml;
 # within one seed the controllers are tuned one after the other, each from the file the
 # previous one wrote (a controller's search only changes its own gains, so the order matters
 # only for `t1`, which may start from the `it2` gains as type-1; see docs/control.md §8).
