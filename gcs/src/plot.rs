@@ -1,27 +1,19 @@
 //! `heli-gcs plot`: a recorded flight drawn like the paper's figures — each angle against its
 //! reference, the tracking errors, the rotor forces and the control signals — as PNG or SVG.
 //!
-//! Text uses the DejaVu Sans font the vehicle ships (vehicle/assets, licence beside it),
-//! compiled in, so figures look the same on every machine.
+//! The font, colours, grid and legend are the ones every figure of the project shares
+//! ([`heli_plot`]), so these read like `heli-vehicle evaluate`'s.
 
 use std::path::Path;
-use std::sync::OnceLock;
 
+use heli_plot::{AXIS_COLORS as THREE, FAMILY};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::series::Row;
 
-const FONT: &[u8] = include_bytes!("../../vehicle/assets/DejaVuSans.ttf");
-const FAMILY: &str = "sans-serif";
-
 const MEASURED: RGBColor = RGBColor(31, 119, 180);
 const REFERENCE: RGBColor = RGBColor(214, 39, 40);
-const THREE: [RGBColor; 3] = [
-    RGBColor(214, 39, 40),
-    RGBColor(31, 119, 180),
-    RGBColor(44, 160, 44),
-];
 
 /// Why a plot could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -47,16 +39,6 @@ struct Trace {
     color: RGBColor,
     reference: bool,
     points: Vec<(f64, f64)>,
-}
-
-/// Register the built-in font with plotters (once).
-pub fn register_font() -> Result<(), String> {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
-    DONE.get_or_init(|| {
-        plotters::style::register_font(FAMILY, FontStyle::Normal, FONT)
-            .map_err(|_| "the built-in font does not parse".to_string())
-    })
-    .clone()
 }
 
 fn trace(
@@ -107,13 +89,7 @@ fn panel<DB: DrawingBackend>(
         .y_label_area_size(60)
         .build_cartesian_2d(x.0..x.1, y0..y1)
         .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc(unit)
-        .label_style((FAMILY, 13))
-        .axis_desc_style((FAMILY, 14))
-        .light_line_style(RGBColor(235, 235, 235))
+    heli_plot::mesh(&mut chart.configure_mesh(), unit)
         .draw()
         .map_err(|e| e.to_string())?;
     for tr in traces {
@@ -125,18 +101,9 @@ fn panel<DB: DrawingBackend>(
         series
             .map_err(|e| e.to_string())?
             .label(tr.label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
+            .legend(heli_plot::legend_mark(color));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FAMILY, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .draw()
-        .map_err(|e| e.to_string())
+    heli_plot::draw_legend(&mut chart)
 }
 
 fn draw<DB: DrawingBackend>(
@@ -208,7 +175,7 @@ pub fn plot(rows: &[Row], sysid: u8, source: &str, out: &Path) -> Result<(), Plo
         path: out.display().to_string(),
         message,
     };
-    register_font().map_err(fail)?;
+    heli_plot::register_font().map_err(fail)?;
     let title = format!("Vehicle {sysid} — {source}");
     let size = (1600, 1200);
     let ext = out

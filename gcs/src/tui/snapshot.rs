@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use heli_plot::FAMILY;
 use plotters::prelude::*;
 use plotters::style::Color as _;
 use ratatui::buffer::Buffer;
@@ -11,7 +12,6 @@ use ratatui::style::{Color, Modifier};
 
 const CELL_W: u32 = 9;
 const CELL_H: u32 = 18;
-const FAMILY: &str = "sans-serif";
 
 const BACKGROUND: RGBColor = RGBColor(24, 26, 33);
 const FOREGROUND: RGBColor = RGBColor(215, 218, 224);
@@ -46,7 +46,7 @@ fn dim(c: RGBColor) -> RGBColor {
 
 /// Write `buffer` as a PNG at `path`.
 pub fn write_png(buffer: &Buffer, path: &Path) -> Result<(), String> {
-    crate::plot::register_font()?;
+    heli_plot::register_font()?;
     let area = buffer.area;
     let size = (
         u32::from(area.width) * CELL_W,

@@ -2,18 +2,14 @@
 //! signals of one run (Figures 4, 6, 7), the adapted fuzzy weights per axis (Figure 5), and
 //! all controllers side by side (Figure 8).
 //!
-//! Text is drawn with the DejaVu Sans font compiled into the binary (plotters' `ab_glyph`
-//! backend), so figures look the same on every machine whatever fonts it has installed.
+//! The font, axis colours, grid and legend are the ones every figure of the project shares
+//! ([`heli_plot`]: DejaVu Sans compiled in, so figures look the same on every machine).
 
 use super::run::Sample;
+use heli_plot::{AXIS_COLORS, FAMILY};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
-use std::sync::OnceLock;
-
-/// The font every figure uses (licence: vehicle/assets/DejaVu-LICENSE.txt).
-const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-const FAMILY: &str = "sans-serif";
 
 /// Why a figure could not be drawn or written.
 #[derive(Debug, thiserror::Error)]
@@ -36,13 +32,6 @@ pub struct Trace {
     pub color: RGBColor,
 }
 
-/// Colours of the three axes / three control signals, in ε, θ, ψ (v1, v2, u2) order.
-const AXIS_COLORS: [RGBColor; 3] = [
-    RGBColor(214, 39, 40),
-    RGBColor(31, 119, 180),
-    RGBColor(44, 160, 44),
-];
-
 /// Distinct colours for the weights of one axis (tab10).
 const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
@@ -56,15 +45,6 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
 ];
-
-fn register_font() -> Result<(), String> {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
-    DONE.get_or_init(|| {
-        plotters::style::register_font(FAMILY, FontStyle::Normal, FONT)
-            .map_err(|_| "the built-in font does not parse".to_string())
-    })
-    .clone()
-}
 
 /// Smallest and largest finite value of the traces, padded by 5 %; a flat or empty set
 /// gets a small symmetric range so the axis can still be drawn.
@@ -115,14 +95,8 @@ fn panel<DB: DrawingBackend>(
         .y_label_area_size(64)
         .build_cartesian_2d(0.0..x_end, y0..y1)
         .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc(y_desc)
-        .label_style((FAMILY, 13))
+    heli_plot::mesh(&mut chart.configure_mesh(), y_desc)
         .y_label_formatter(&|v| tick(*v, y1 - y0))
-        .axis_desc_style((FAMILY, 14))
-        .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(|e| e.to_string())?;
     for tr in traces {
@@ -143,19 +117,9 @@ fn panel<DB: DrawingBackend>(
             .draw_series(segments)
             .map_err(|e| e.to_string())?
             .label(tr.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
+            .legend(heli_plot::legend_mark(color));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FAMILY, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    Ok(())
+    heli_plot::draw_legend(&mut chart)
 }
 
 fn times(samples: &[Sample]) -> Vec<f64> {
@@ -241,7 +205,7 @@ fn grid(
     cells: &[Vec<(String, String, Vec<Trace>)>],
     t: &[f64],
 ) -> Result<(), PlotError> {
-    register_font().map_err(fail(path))?;
+    heli_plot::register_font().map_err(fail(path))?;
     let rows = cells.len();
     let cols = cells.iter().map(Vec::len).max().unwrap_or(0);
     let root = BitMapBackend::new(path, size).into_drawing_area();
