@@ -3,7 +3,11 @@
 //! in `cli`).
 //!
 //! - [`control`]: the pure control library (reference generator, decoupling autopilot, the
-//!   paper's adaptive interval type-2 fuzzy controller and its baselines).
+//!   paper's adaptive interval type-2 fuzzy controller and its baselines), with one spec row
+//!   per gain and shared setting (`control::spec`: rule, unit, PARAM range, tuner range).
+//! - [`params`]: the one parameter table (its gain rows derived from those spec rows), the
+//!   live values, the `--params` file, and what the vehicle serves from the table (component
+//!   metadata, `@PARAM/param.pck`) and generates (docs/parameters.md).
 //! - [`onboard`]: the pure vehicle core, [`onboard::VehicleCore`]: one `step(inputs, now,
 //!   dt)` per control period owning the protocol state machine ([`mav`]), the [`pilot`]
 //!   (estimator + reference + controller), the health monitor ([`health`]) and the metrics
