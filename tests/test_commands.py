@@ -4,7 +4,7 @@ LAND down to rest and disarmed."""
 
 from conftest import drain, heartbeats
 from vehicle_util import (FORCE_DISARM, HOLD, LAND, MISSION, STANDBY, TRACK, arm, command,
-                          connect, hb_period, mav, set_mode, statustexts, wait_mode, wait_msg,
+                          connect, flying, mav, set_mode, statustexts, wait_mode, wait_msg,
                           wait_text)
 
 
@@ -91,9 +91,7 @@ def test_legacy_set_mode(vehicle):
 def test_land_descends_to_rest_and_disarms(vehicle):
     speed = 10
     conn = connect(vehicle(speed=str(speed)))
-    with heartbeats(conn, hb_period(speed)):
-        arm(conn)
-        assert set_mode(conn, LAND).result == mav.MAV_RESULT_ACCEPTED
+    with flying(conn, speed, LAND):
         assert wait_mode(conn, LAND, armed=True) is not None
         # LAND_ELEV is -26 deg: a few simulated seconds down, 1 s still, then disarmed.
         assert wait_mode(conn, STANDBY, armed=False, timeout=10) is not None

@@ -5,8 +5,8 @@ MISSION carries on. The test's heartbeats keep 1 per simulated second at either 
 import pytest
 from conftest import heartbeats
 from vehicle_util import (HOLD, LAND, MISSION, STANDBY, TRACK, arm, attitude_item, connect,
-                          attitude_at, hb_period, mav, param_set, set_mode, sim_time, upload,
-                          wait_mode, wait_msg, wait_text)
+                          attitude_at, flying, hb_period, mav, param_set, set_mode, sim_time,
+                          upload, wait_mode, wait_msg, wait_text)
 
 TIMEOUT_S = 3.0  # FS_GCS_TIMEOUT set by the tests, simulated seconds
 
@@ -15,9 +15,7 @@ TIMEOUT_S = 3.0  # FS_GCS_TIMEOUT set by the tests, simulated seconds
 def test_heartbeat_loss_in_track_holds_after_the_timeout(vehicle, speed):
     conn = connect(vehicle(speed=str(speed)))
     assert param_set(conn, "FS_GCS_TIMEOUT", TIMEOUT_S).param_value == TIMEOUT_S
-    with heartbeats(conn, hb_period(speed)):
-        arm(conn)
-        assert set_mode(conn, TRACK).result == mav.MAV_RESULT_ACCEPTED
+    with flying(conn, speed, TRACK):
         # Heartbeats keep TRACK for twice the timeout.
         start = sim_time(conn)
         assert attitude_at(conn, start + 2 * TIMEOUT_S, timeout=2 * TIMEOUT_S / speed + 10)
@@ -39,9 +37,7 @@ def test_heartbeat_loss_can_land(vehicle):
     conn = connect(vehicle(speed=str(speed)))
     param_set(conn, "FS_GCS_TIMEOUT", TIMEOUT_S)
     assert param_set(conn, "FS_GCS_ACTION", 4).param_value == 4
-    with heartbeats(conn, hb_period(speed)):
-        arm(conn)
-        set_mode(conn, TRACK)
+    with flying(conn, speed, TRACK):
         # One simulated second of TRACK with heartbeats (waited on the vehicle clock).
         assert attitude_at(conn, sim_time(conn) + 1.0, timeout=10)
     assert wait_mode(conn, LAND, armed=True, timeout=5) is not None

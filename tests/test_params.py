@@ -4,9 +4,9 @@ controller switch, persistence across a restart, and a corrupt parameter file.""
 import math
 import time
 
-from conftest import drain, heartbeats
-from vehicle_util import (TRACK, arm, connect, hb_period, mav, param_get, param_set, set_mode,
-                          track_for, wait_msg, wait_text)
+from conftest import drain
+from vehicle_util import (TRACK, connect, flying, mav, param_get, param_set, track_for, wait_msg,
+                          wait_text)
 
 
 def list_all(conn, timeout=10.0):
@@ -97,9 +97,7 @@ def test_controller_switches_live_while_flying(vehicle):
     speed = 5
     v = vehicle(speed=str(speed))
     conn = connect(v)
-    with heartbeats(conn, hb_period(speed)):
-        arm(conn)
-        assert set_mode(conn, TRACK).result == mav.MAV_RESULT_ACCEPTED
+    with flying(conn, speed, TRACK):
         before = track_for(conn, 5.0, 0.0, 8.0, speed)
         assert param_set(conn, "CTRL_TYPE", 2).param_value == 2.0  # pid
         after = track_for(conn, 5.0, 0.0, 3.0, speed)

@@ -4,18 +4,16 @@ nothing; the helicopter keeps tracking throughout."""
 
 import math
 
-from conftest import drain, heartbeats
-from vehicle_util import (TRACK, arm, command, connect, hb_period, mav, param_get, param_set,
-                          send_setpoint, set_mode, track_for, wait_text)
+from conftest import drain
+from vehicle_util import (TRACK, command, connect, flying, mav, param_get, param_set,
+                          send_setpoint, track_for, wait_text)
 
 
 def test_garbage_setpoints_and_commands_while_tracking(vehicle):
     speed = 5
     v = vehicle(speed=str(speed))
     conn = connect(v)
-    with heartbeats(conn, hb_period(speed)):
-        arm(conn)
-        set_mode(conn, TRACK)
+    with flying(conn, speed, TRACK):
         before = track_for(conn, 8.0, 20.0, 8.0, speed)
         assert abs(math.degrees(before.roll) - 8.0) < 1.5
         nan = float("nan")

@@ -5,7 +5,7 @@ the reference filter, judged on ATTITUDE; ATTITUDE_TARGET echoes the references;
 import math
 
 from conftest import drain, heartbeats
-from vehicle_util import (HOLD, TRACK, arm, connect, hb_period, mav, send_setpoint, set_mode,
+from vehicle_util import (HOLD, TRACK, arm, connect, flying, mav, send_setpoint, set_mode,
                           track_for, wait_msg, wait_text)
 
 # Stated tracking requirement: within 1 degree on elevation and travel 10 simulated seconds
@@ -17,9 +17,7 @@ TRACK_TIME_S = 10.0
 def test_step_setpoint_is_tracked(vehicle):
     speed = 5
     conn = connect(vehicle(speed=str(speed)))
-    with heartbeats(conn, hb_period(speed)):
-        arm(conn)
-        assert set_mode(conn, TRACK).result == mav.MAV_RESULT_ACCEPTED
+    with flying(conn, speed, TRACK):
         att = track_for(conn, 10.0, 30.0, TRACK_TIME_S, speed)
         target = wait_msg(conn, "ATTITUDE_TARGET", timeout=3)
         values = {}
@@ -45,9 +43,7 @@ def test_step_setpoint_is_tracked(vehicle):
 def test_travel_goes_round_on_the_nearest_turn(vehicle):
     speed = 10
     conn = connect(vehicle(speed=str(speed)))
-    with heartbeats(conn, hb_period(speed)):
-        arm(conn)
-        set_mode(conn, TRACK)
+    with flying(conn, speed, TRACK):
         # 0 → 120 → 240 → 360 (sent as 0): nearest-turn travel keeps going, past 2π.
         for yaw in (120.0, 240.0, 0.0):
             track_for(conn, 0.0, yaw, 6.0, speed)

@@ -5,11 +5,12 @@ messages read; every send goes through the connection's lock (heartbeat threads 
 Mode numbers (HEARTBEAT custom_mode): STANDBY 0, HOLD 1, TRACK 2, MISSION 3, LAND 4.
 """
 
+import contextlib
 import math
 import time
 
 from attitude import quat  # noqa: F401 (tests import it from here)
-from conftest import gcs, send_heartbeat, wait_heartbeat
+from conftest import gcs, heartbeats, send_heartbeat, wait_heartbeat
 from pymavlink import mavutil
 
 mav = mavutil.mavlink
@@ -80,6 +81,17 @@ def arm(conn, attempts=20):
 
 def set_mode(conn, mode):
     return command(conn, mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
+
+
+@contextlib.contextmanager
+def flying(conn, speed, mode):
+    """While the block runs: heartbeats as often as `speed` needs (hb_period), the vehicle
+    armed and in `mode` (the switch accepted)."""
+    with heartbeats(conn, hb_period(speed)):
+        arm(conn)
+        ack = set_mode(conn, mode)
+        assert accepted(ack), f"mode {mode}: {ack}"
+        yield
 
 
 def wait_mode(conn, mode, timeout=5.0, armed=None):
