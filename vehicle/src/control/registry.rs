@@ -164,11 +164,11 @@ pub fn build(kind: ControllerKind, gains: &Gains) -> Result<Box<dyn Controller>,
 /// PARAM table, in [`Section::all`] order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Section {
-    /// The reference generator ([`ReferenceConfig::SPEC`], with its hover estimate).
+    /// The reference generator (`ReferenceConfig::SPEC`, with its hover estimate's).
     Reference,
-    /// The decoupling autopilot's limits ([`AutopilotConfig::SPEC`]).
+    /// The decoupling autopilot's limits (`AutopilotConfig::SPEC`).
     Autopilot,
-    /// The rate estimator ([`EstimatorConfig::SPEC`]).
+    /// The rate estimator (`EstimatorConfig::SPEC`).
     Estimator,
     /// One controller's gains.
     Controller(ControllerKind),
