@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
 """SVG scatter of a Monte Carlo study's flown draws (`heli-vehicle montecarlo --draws`, JSON
 lines on stdin) for one controller: x = the draw's hover thrust −G/L_a, y = the pitch that the
-flight reference's largest travel acceleration A plus the draw's travel disturbance needs at
-that thrust, atan(J_ψ (A + |d_ψ|) / (L_a v1_h)) (the reference test of eval/trim.rs, at ε = 0),
-one dot per draw coloured by its outcome; the dashed line is 0.9 of the pitch envelope.
+flight reference (its travel acceleration limit as the in-flight hover estimate scales it for
+that plant) plus the draw's travel disturbance needs at the draw's trims: the draw's
+`reference_pitch`, computed by the vehicle (eval/trim.rs, the reference test), not here. One
+dot per draw coloured by its outcome; the dashed line is 0.9 of the pitch envelope, the
+reference test's bound (draws above it are flown but not counted as feasible).
 
 Usage: heli-vehicle montecarlo --runs 2000 --draws --controller it2 | \\
-       scripts/mc-scatter.py --controller it2 --acc 3.14 --envelope 1.2 --title T > out.svg
+       scripts/mc-scatter.py --controller it2 --envelope 1.2 --title T > out.svg
 """
 
 import argparse
@@ -14,7 +16,6 @@ import json
 import math
 import sys
 
-J_TRAVEL, L_A = 1.0348, 0.66  # Table 1
 COLOURS = {
     "converged": "#2b8a3e",
     "offset": "#74b816",
@@ -26,7 +27,6 @@ COLOURS = {
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--controller", required=True)
-    ap.add_argument("--acc", type=float, required=True, help="flight reference travel acceleration limit, rad/s²")
     ap.add_argument("--envelope", type=float, required=True, help="pitch envelope, rad")
     ap.add_argument("--title", default="")
     a = ap.parse_args()
@@ -35,10 +35,10 @@ def main():
         d = json.loads(line)
         if d["controller"] != a.controller:
             continue
-        f = d["factors"]
-        v1 = d["hover_thrust"]
-        need = math.atan(J_TRAVEL * f[7] * (a.acc + abs(d["disturbances"][0][1])) / (L_A * f[2] * v1))
-        pts.append((v1, need, d["outcome"]))
+        need = d["reference_pitch"]
+        if need is None:
+            sys.exit("mc-scatter.py: the draws have no reference_pitch (gains flying the paper's reference?)")
+        pts.append((d["hover_thrust"], min(need, math.pi / 2), d["outcome"]))
     w, h, m = 640, 420, 60
     xmax = max(8.0, max(p[0] for p in pts))
     x = lambda v: m + (w - 2 * m) * v / xmax

@@ -27,7 +27,7 @@
 
 use super::metrics::{Metrics, Outcome};
 use super::run::{RunResult, RunSpec, gains_for_profile, run};
-use super::trim::{Envelope, Infeasible, Margins, ReferenceDemand, feasibility};
+use super::trim::{Envelope, Infeasible, Margins, ReferenceDemand, feasibility, reference_pitch};
 use crate::control::registry::{self, ControllerKind, Gains};
 use heli_sim::{Axis, Disturbance, DisturbanceKind, HeliParams, Profile, Scenario};
 use rand::{Rng, RngExt, SeedableRng};
@@ -399,6 +399,10 @@ pub struct FlownDraw {
     pub last_second_error: [f64; 3],
     /// The draw fails only the reference test (not counted as feasible).
     pub reference_limited: bool,
+    /// The largest pitch, rad, the flight reference plus the travel disturbance needs at the
+    /// draw's trims ([`reference_pitch`]: what the reference test compares with the envelope);
+    /// `null` under the paper's unlimited reference, which has no such test.
+    pub reference_pitch: Option<f64>,
     /// The pitch left its bound at some moment.
     pub pitch_exceeded: bool,
     /// Faults reported.
@@ -440,7 +444,8 @@ impl MonteCarlo {
     ) -> FlownDraw {
         let n = &self.nominal;
         let d = self.draw(index);
-        let p = self.scenario.plant_params(&d.params);
+        let scenario = self.scenario_for(&d);
+        let p = scenario.plant_params(&d.params);
         let q = &d.params;
         FlownDraw {
             controller: controller.name().to_string(),
@@ -468,6 +473,7 @@ impl MonteCarlo {
                 .collect(),
             last_second_error: m.last_second_error,
             reference_limited: feasibility.reference,
+            reference_pitch: reference_pitch(&p, &scenario, &self.envelope()),
             pitch_exceeded: m.pitch_exceeded,
             faults: m.faults,
         }

@@ -197,6 +197,33 @@ pub fn disturbance_stages(scenario: &Scenario) -> Vec<[f64; 3]> {
     out
 }
 
+/// The largest pitch, rad, that the flight reference's travel acceleration needs on top of
+/// the travel disturbance at any set-point of `scenario` under any set of its disturbances
+/// acting together: atan(J_ψ (a + |d_ψ|) / (L_a v1 cos ε)) at the trim v1, with a the limit
+/// [`ReferenceDemand::travel_acc`] gives for the trim's hover thrust v1 / cos ε (eqs 1b, 2, 6).
+/// Infinite where a trim needs v1 ≤ 0 or is not finite; `None` for the paper's unlimited
+/// reference (no reference test). What the reference test of [`feasibility`] compares with
+/// the envelope, and what `montecarlo --draws` reports per draw.
+pub fn reference_pitch(p: &HeliParams, scenario: &Scenario, env: &Envelope) -> Option<f64> {
+    let r = env.reference.as_ref()?;
+    let stages = disturbance_stages(scenario);
+    let mut most = f64::NEG_INFINITY;
+    for step in &scenario.steps {
+        for &dist in &stages {
+            let t = trim(p, step.elevation, dist);
+            let a = r.travel_acc(t.v1 / step.elevation.cos());
+            let v2 = p.j_travel * (a + dist[2].abs()) / p.l_a;
+            let pitch = (v2 / (t.v1 * step.elevation.cos())).atan();
+            most = most.max(if t.v1 > 0.0 && !pitch.is_nan() {
+                pitch
+            } else {
+                f64::INFINITY
+            });
+        }
+    }
+    Some(most)
+}
+
 /// Classify plant `p` flying `scenario` in `envelope`: trim at every set-point of the scenario,
 /// under every set of its persistent disturbances acting together at some moment
 /// ([`disturbance_stages`]: they start part-way through the run), and,
@@ -231,13 +258,10 @@ pub fn feasibility(p: &HeliParams, scenario: &Scenario, env: &Envelope, m: &Marg
             let signals_ok = [t.v1, t.v2, t.u2].iter().all(|&v| within(v, -sig, sig));
             why.limits |= !(forces_ok && signals_ok);
             why.pitch |= t.pitch.is_nan() || t.pitch.abs() > m.pitch_share * env.pitch;
-            if let Some(r) = &env.reference {
-                let a = r.travel_acc(t.v1 / step.elevation.cos());
-                let v2 = p.j_travel * (a + dist[2].abs()) / p.l_a;
-                let pitch = (v2 / (t.v1 * step.elevation.cos())).atan();
-                why.reference |= !(t.v1 > 0.0 && pitch <= m.pitch_share * env.pitch);
-            }
         }
+    }
+    if let Some(pitch) = reference_pitch(p, scenario, env) {
+        why.reference = !(pitch <= m.pitch_share * env.pitch);
     }
     if let Some(table) = env.table {
         // Level on the table the rotors must beat gravity (and a disturbance pushing down).
@@ -400,8 +424,21 @@ mod tests {
         };
         let why = feasibility(&light, &nominal(), &env, &m);
         assert!(why.reference && !why.at_trim() && why.any(), "{why:?}");
+        // The pitch the test compared, as `montecarlo --draws` reports it (the largest over
+        // the set-points: 0.88 rad for the nominal plant).
+        let nominal_pitch = reference_pitch(&HeliParams::default(), &nominal(), &env);
+        assert!(
+            nominal_pitch.is_some_and(|p| (0.85..0.9).contains(&p)),
+            "{nominal_pitch:?}"
+        );
+        let light_pitch = reference_pitch(&light, &nominal(), &env);
+        assert!(
+            light_pitch.is_some_and(|p| p > 0.9 * 1.2),
+            "{light_pitch:?}"
+        );
         // Without a reference limit (the paper's reference) there is no such test.
         assert!(!feasibility(&light, &nominal(), &paper(), &m).any());
+        assert_eq!(reference_pitch(&light, &nominal(), &paper()), None);
         // A reference scaled for the plant's hover thrust asks it for 1.67/4.41 of 3.1 rad/s²:
         // 0.86 rad again.
         let adaptive = Envelope {
