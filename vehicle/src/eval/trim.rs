@@ -261,7 +261,7 @@ pub fn feasibility(p: &HeliParams, scenario: &Scenario, env: &Envelope, m: &Marg
         }
     }
     if let Some(pitch) = reference_pitch(p, scenario, env) {
-        why.reference = !(pitch <= m.pitch_share * env.pitch);
+        why.reference = pitch > m.pitch_share * env.pitch; // never NaN: see reference_pitch
     }
     if let Some(table) = env.table {
         // Level on the table the rotors must beat gravity (and a disturbance pushing down).
