@@ -11,6 +11,7 @@ Usage: scripts/gravity-start.py PROFILE IN.toml OUT.toml [BIN]
 """
 
 import itertools
+import math
 import re
 import subprocess
 import sys
@@ -51,10 +52,12 @@ def training_j(binary, profile, controller, text):
          "--gains", path],
         capture_output=True, text=True, check=True).stdout
     m = re.search(rf"# tune: controller={controller} profiles={profile} budget=1 .*?"
-                  r"initial_objective=([0-9.eE+-]+)", out)
+                  r"start=(\S+) .*?initial_objective=([0-9.eE+-]+)", out)
     if m is None:
         sys.exit(f"no tune record for {controller} in the output")
-    return float(m.group(1))
+    # An unstable grid point makes `tune` start from the controller's defaults and report
+    # theirs: such a point is not a candidate.
+    return float(m.group(2)) if m.group(1) == "given" else math.inf
 
 
 def main():

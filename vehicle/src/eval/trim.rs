@@ -201,8 +201,9 @@ pub fn disturbance_stages(scenario: &Scenario) -> Vec<[f64; 3]> {
 /// the travel disturbance at any set-point of `scenario` under any set of its disturbances
 /// acting together: atan(J_ψ (a + |d_ψ|) / (L_a v1 cos ε)) at the trim v1, with a the limit
 /// [`ReferenceDemand::travel_acc`] gives for the trim's hover thrust v1 / cos ε (eqs 1b, 2, 6).
-/// Infinite where a trim needs v1 ≤ 0 or is not finite; `None` for the paper's unlimited
-/// reference (no reference test). What the reference test of [`feasibility`] compares with
+/// π/2 (no pitch gives that travel acceleration) where a trim needs v1 ≤ 0 or is not finite,
+/// which any envelope below π/2 / 0.9 refuses; `None` for the paper's unlimited reference (no
+/// reference test). What the reference test of [`feasibility`] compares with
 /// the envelope, and what `montecarlo --draws` reports per draw.
 pub fn reference_pitch(p: &HeliParams, scenario: &Scenario, env: &Envelope) -> Option<f64> {
     let r = env.reference.as_ref()?;
@@ -217,7 +218,7 @@ pub fn reference_pitch(p: &HeliParams, scenario: &Scenario, env: &Envelope) -> O
             most = most.max(if t.v1 > 0.0 && !pitch.is_nan() {
                 pitch
             } else {
-                f64::INFINITY
+                std::f64::consts::FRAC_PI_2
             });
         }
     }

@@ -603,8 +603,21 @@ mod tests {
             let why = feasibility(&plant, &c.scenario, &env, &Margins::default());
             assert!(!why.any(), "{}: {why:?}", c.label);
         }
-        // Validation draws are other draws.
+        // Validation draws are other draws: other labels, and no plant of one set is a plant
+        // of the other (the labels alone would differ for identical draws).
         let v = validation_set(&[paper], &gains).unwrap();
         assert!(v.iter().all(|c| !labels.contains(&c.label.as_str())));
+        let drawn = |c: &&Case| c.label.contains("draw");
+        assert!(v.iter().filter(drawn).count() >= DRAWS);
+        for t in cases.iter().filter(drawn) {
+            for w in v.iter().filter(drawn) {
+                assert!(
+                    t.nominal != w.nominal,
+                    "{} and {} fly one plant",
+                    t.label,
+                    w.label
+                );
+            }
+        }
     }
 }
