@@ -396,9 +396,10 @@ mod tests {
     }
 
     proptest! {
-        /// The longest chain the simulator carries the trigonometry over
-        /// ([`crate::simulator::REANCHOR_SUBSTEPS`] 1 ms steps, each from the previous one's
-        /// carried sine and cosine): every step's state within 10⁻¹² of textbook RK4 with libm
+        /// The longest chain the simulator carries the trigonometry over at its default rates
+        /// (re-anchored at the start of the first step after [`crate::simulator::REANCHOR_SUBSTEPS`]
+        /// carried sub-steps, so up to 63 + 10 = 73 steps of 1 ms at 100 Hz control, each from
+        /// the previous one's carried sine and cosine): every step's state within 10⁻¹² of textbook RK4 with libm
         /// on every stage, chained, and the carried sine and cosine within 10⁻¹⁴ of libm's on
         /// the state reached, over every series branch (slow and fast rates, both sides of
         /// [`TINY_ANGLE`]).
@@ -415,7 +416,7 @@ mod tests {
             let x0 = [eps, theta, 0.5, rates[0] * scale, rates[1] * scale, rates[2] * scale];
             let (mut a, mut b) = (x0, x0);
             let mut trig = Trig::of(&a);
-            for _ in 0..crate::simulator::REANCHOR_SUBSTEPS {
+            for _ in 0..crate::simulator::REANCHOR_SUBSTEPS - 1 + 10 {
                 (a, trig) = m.rk4_step_trig(&a, &trig, &u, 1e-3);
                 b = reference_rk4(&p, &b, &u, 1e-3);
                 for i in 0..6 {

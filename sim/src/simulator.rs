@@ -27,9 +27,12 @@ pub const MAX_SUBSTEPS: u64 = 10_000_000;
 const TIME_EPS: f64 = 1e-9;
 
 /// Sub-steps the sine and cosine of ε and θ are carried across steps before libm gives them
-/// afresh (at the start of the step that reaches it). Each carried sub-step adds at most about
-/// an ulp; over 64 they stay within 10⁻¹⁴ of libm's (property-tested in `model`), and the two
-/// `sincos` calls are paid once every 6.4 periods at 1 kHz / 100 Hz instead of every one.
+/// afresh, at the start of the first step that begins with at least this many carried: a chain
+/// is at most 63 + n sub-steps for n per step (73 at 1 kHz / 100 Hz, re-anchored every 7th
+/// period; 163 at 10 Hz control). Each carried sub-step adds at most about an ulp; over the
+/// 73-step chain they stay within 10⁻¹⁴ of libm's (property-tested in `model`; measured
+/// 2·10⁻¹⁵ after 100 steps), and the two `sincos` calls are paid once every 7 periods at
+/// 1 kHz / 100 Hz instead of every one.
 pub const REANCHOR_SUBSTEPS: u32 = 64;
 
 /// What the sensors report at one instant.
