@@ -118,7 +118,10 @@ impl Pilot {
         } else {
             self.hover.nominal()
         };
-        if (h - self.hover_applied).abs() > 1e-12 * self.hover.nominal() {
+        // A NaN `hover_applied` (new gains) always applies.
+        if self.hover_applied.is_nan()
+            || (h - self.hover_applied).abs() > 1e-12 * self.hover.nominal()
+        {
             // As FlightLimits::scaled_for_hover, with the nominal derivation cached.
             let l = if h.is_finite() {
                 base.scaled_between(&self.hover_limits.at(h), &self.hover_base)
@@ -162,20 +165,41 @@ impl Pilot {
         Ok(())
     }
 
-    /// New gains: the active controller is rebuilt with them and preset bumplessly.
+    /// New gains (a PARAM_SET: the whole set, whatever row changed), applied section by
+    /// section so that what did not change keeps flying as it was:
+    /// - the active controller is rebuilt only when its own gains or the autopilot's limits
+    ///   changed, then preset bumplessly from the last output as on a controller switch:
+    ///   its adapted state (it2's fuzzy weights, the adaptive estimates, integrators) starts
+    ///   again from that preset. Kept deliberately: a new gain can change what the adapted
+    ///   state means (the rule base, the weight limit, the gravity term, the adaptation
+    ///   law), so carrying it over is not correct in general. A change of another
+    ///   controller's gains, of the reference or of the rate estimator leaves the active
+    ///   controller untouched;
+    /// - the rate estimator keeps its state under a new bandwidth
+    ///   ([`RateEstimator::set_config`]);
+    /// - the reference shapers keep their state (position, rate, acceleration) under new
+    ///   limits ([`ReferenceGenerator::set_limits`]); they are rebuilt, from the present
+    ///   position and rate, only when ω_n changed or the limits were turned on or off.
     pub fn set_gains(&mut self, gains: Gains) -> Result<(), RegistryError> {
-        let mut next = registry::build(self.kind, &gains)?;
-        next.handover(&self.last, &self.last_obs, &self.reference.output());
-        self.controller = next;
-        self.reference.set_config(&gains.reference);
-        self.hover.set_config(gains.reference.hover);
-        // The new configured limits, scaled at once for the present estimate (or left
-        // nominal when the adaptation was just turned off).
-        self.hover_applied = self.hover.nominal();
-        self.estimator = RateEstimator::new(gains.estimator);
+        if !same_controller_gains(self.kind, &self.gains, &gains)
+            || gains.autopilot != self.gains.autopilot
+        {
+            let mut next = registry::build(self.kind, &gains)?;
+            next.handover(&self.last, &self.last_obs, &self.reference.output());
+            self.controller = next;
+        }
+        let (old, new) = (&self.gains.reference, &gains.reference);
+        if old.omega_n != new.omega_n || old.limits.is_some() != new.limits.is_some() {
+            self.reference.set_config(new);
+        }
+        self.hover.set_config(new.hover);
+        self.estimator.set_config(gains.estimator);
         self.hover_base = hover_base(&gains, self.hover.nominal());
         self.hover_limits = HoverLimits::new(&NOMINAL_MODEL, &gains.autopilot, 0.0);
         self.gains = gains;
+        // The new configured limits, scaled at once for the present estimate (or left
+        // nominal when the adaptation is off).
+        self.hover_applied = f64::NAN;
         self.apply_hover(self.hover.estimate());
         Ok(())
     }
@@ -211,7 +235,123 @@ impl Pilot {
 static NOMINAL_MODEL: std::sync::LazyLock<heli_sim::HeliParams> =
     std::sync::LazyLock::new(heli_sim::HeliParams::default);
 
+/// Whether `a` and `b` hold the same gains for the controller `kind`.
+fn same_controller_gains(kind: ControllerKind, a: &Gains, b: &Gains) -> bool {
+    match kind {
+        ControllerKind::It2 => a.it2 == b.it2,
+        ControllerKind::T1 => a.t1 == b.t1,
+        ControllerKind::Pid => a.pid == b.pid,
+        ControllerKind::Adaptive => a.adaptive == b.adaptive,
+        ControllerKind::Asmc => a.asmc == b.asmc,
+        ControllerKind::Lqr => a.lqr == b.lqr,
+    }
+}
+
 /// The flight limits at the nominal hover thrust `nominal` with `gains`' autopilot limits.
 fn hover_base(gains: &Gains, nominal: f64) -> FlightLimits {
     FlightLimits::derive_at(&NOMINAL_MODEL, &gains.autopilot, 0.0, nominal)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f64 = 0.01;
+
+    /// Angles only (the rig: no rate sensors), moving smoothly so that rates, weights and
+    /// references are all away from rest.
+    fn measured(i: usize) -> PlantMeasurement {
+        let t = i as f64 * DT;
+        PlantMeasurement {
+            t,
+            angles: [-0.3 + 0.1 * t.sin(), 0.05 * (2.0 * t).sin(), 0.2 * t],
+            rates: None,
+        }
+    }
+
+    /// Two it2 pilots flown alike for 2 s towards a step, then the second given `change`d
+    /// gains (the first keeps its own): a PARAM_SET in flight.
+    fn flown_apart(change: impl FnOnce(&mut Gains)) -> (Pilot, Pilot) {
+        let gains = Gains::default();
+        let new = |g: &Gains| Pilot::new(ControllerKind::It2, g.clone(), &measured(0)).unwrap();
+        let (mut a, mut b) = (new(&gains), new(&gains));
+        for i in 1..200 {
+            a.fly(&measured(i), (0.2, 1.0), DT);
+            b.fly(&measured(i), (0.2, 1.0), DT);
+        }
+        let mut changed = gains;
+        change(&mut changed);
+        b.set_gains(changed).unwrap();
+        (a, b)
+    }
+
+    fn fly_both(a: &mut Pilot, b: &mut Pilot, i: usize) -> (Output, Output) {
+        (
+            a.fly(&measured(i), (0.2, 1.0), DT),
+            b.fly(&measured(i), (0.2, 1.0), DT),
+        )
+    }
+
+    #[test]
+    fn a_param_set_of_another_controllers_gain_keeps_the_flying_weights() {
+        let (mut a, mut b) = flown_apart(|g| g.pid.elevation.k *= 1.5);
+        assert!(
+            a.weights().iter().any(|w| *w != a.weights()[0]),
+            "weights adapted"
+        );
+        assert_eq!(a.weights(), b.weights());
+        for i in 200..300 {
+            let (oa, ob) = fly_both(&mut a, &mut b, i);
+            assert_eq!(oa, ob, "period {i}");
+        }
+        assert_eq!(a.weights(), b.weights());
+    }
+
+    #[test]
+    fn a_param_set_of_the_estimator_bandwidth_keeps_the_rate_estimate() {
+        let (mut a, mut b) = flown_apart(|g| g.estimator.bandwidth[2] *= 1.01);
+        fly_both(&mut a, &mut b, 200);
+        let (ra, rb) = (a.last_observation().rates, b.last_observation().rates);
+        // Travel moves at 0.2 rad/s: a restarted filter would say 0.
+        assert!((ra[2] - 0.2).abs() < 1e-3, "{ra:?}");
+        for k in 0..3 {
+            assert!((ra[k] - rb[k]).abs() < 1e-3, "axis {k}: {ra:?} vs {rb:?}");
+        }
+        // Its controller was left alone too.
+        assert_eq!(a.weights(), b.weights());
+    }
+
+    #[test]
+    fn a_param_set_of_a_reference_limit_keeps_the_reference_acceleration() {
+        let (mut a, mut b) = flown_apart(|g| {
+            let l = g.reference.limits.as_mut().unwrap();
+            l.travel_acc *= 0.9;
+            l.travel_jerk *= 0.9;
+        });
+        let before = a.reference().travel;
+        assert!(before.acc.abs() > 1e-3, "travel accelerating: {before:?}");
+        assert_eq!(b.reference().travel, before);
+        assert_eq!(a.weights(), b.weights());
+        fly_both(&mut a, &mut b, 200);
+        let jerk = Gains::default().reference.limits.unwrap().travel_jerk;
+        let step = (b.reference().travel.acc - before.acc).abs();
+        assert!(step <= jerk * DT, "acceleration stepped by {step}");
+    }
+
+    #[test]
+    fn a_param_set_of_the_active_controllers_gain_takes_effect_bumplessly() {
+        let (mut a, mut b) = flown_apart(|g| g.it2.elevation.k *= 2.0);
+        let (oa, ob) = fly_both(&mut a, &mut b, 200);
+        assert_ne!(oa, ob, "the new gain flies");
+        // Preset from the last output: no jump in the collective.
+        assert!((oa.v1 - ob.v1).abs() < 0.5, "{oa:?} vs {ob:?}");
+    }
+
+    #[test]
+    fn a_param_set_of_omega_n_rebuilds_the_reference_from_its_present_state() {
+        let (a, b) = flown_apart(|g| g.reference.omega_n *= 1.2);
+        let (ra, rb) = (a.reference().travel, b.reference().travel);
+        assert_eq!((ra.pos, ra.vel), (rb.pos, rb.vel));
+        assert_eq!(a.weights(), b.weights());
+    }
 }

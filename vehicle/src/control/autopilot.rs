@@ -63,10 +63,14 @@ impl AutopilotConfig {
         gain!(pitch_limit, "rad", Positive, "limit on the pitch command |theta*|").param("PITCH_LIM", 0.01, 1.5),
         gain!(pitch_filter_omega, "rad/s", Positive, "pitch command filter natural frequency").param("PITCH_WN", 1.0, 500.0),
     ]).checked(|a| {
-        if a.cos_min <= 1.0 {
-            Ok(())
-        } else {
+        // The row's rule says > 0; a pitch command is an angle in (0, π/2) (eq. 6 is an
+        // atan, and the flight limits' tan(margin · limit) turns negative beyond π/1.4).
+        if a.cos_min > 1.0 {
             Err(format!("cos_min must be <= 1 (a bound on a cosine), got {}", a.cos_min))
+        } else if a.pitch_limit >= std::f64::consts::FRAC_PI_2 {
+            Err(format!("pitch_limit must be in (0, pi/2) rad, got {}", a.pitch_limit))
+        } else {
+            Ok(())
         }
     });
 }

@@ -64,6 +64,12 @@ impl RateEstimator {
         }
     }
 
+    /// A new bandwidth from the next measurement on, keeping the estimate (angles, rates):
+    /// a PARAM_SET in flight must not restart the filter at rest.
+    pub fn set_config(&mut self, cfg: EstimatorConfig) {
+        self.cfg = cfg;
+    }
+
     /// Forget the state; the next measurement starts it again at rest.
     pub fn reset(&mut self) {
         self.started = false;

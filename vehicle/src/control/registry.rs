@@ -287,6 +287,27 @@ mod tests {
     }
 
     #[test]
+    fn a_gains_file_pitch_limit_of_a_right_angle_or_more_is_refused() {
+        // Beyond π/1.4 the flight limits' tan(0.7 · limit) < 0 made the travel
+        // acceleration limit negative; the PARAM row's range (0.01-1.5) is inside.
+        for bad in [std::f64::consts::FRAC_PI_2, 2.5] {
+            let e =
+                Gains::from_toml_str(&format!("[autopilot]\npitch_limit = {bad}\n")).unwrap_err();
+            assert!(
+                e.contains("autopilot.pitch_limit") && e.contains("pi/2"),
+                "{e}"
+            );
+        }
+        let g = Gains::from_toml_str("[autopilot]\npitch_limit = 1.5\n").unwrap();
+        let l = super::super::reference::FlightLimits::derive(
+            &heli_sim::HeliParams::default(),
+            &g.autopilot,
+            0.0,
+        );
+        assert!(l.travel_acc > 0.0 && l.travel_jerk > 0.0, "{l:?}");
+    }
+
+    #[test]
     fn the_lqr_design_model_is_written_only_when_it_is_not_table_1() {
         assert!(!Gains::default().to_toml().contains("lqr.model"));
         let mut g = Gains::default();
