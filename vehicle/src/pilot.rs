@@ -229,6 +229,11 @@ impl Pilot {
     pub fn weights(&self) -> Vec<f64> {
         self.controller.weights()
     }
+
+    /// How many of [`Pilot::weights`] belong to ε, θ, ψ.
+    pub fn weight_axes(&self) -> [usize; 3] {
+        self.controller.weight_axes()
+    }
 }
 
 /// The model the vehicle knows (Table 1's): the flight reference's limits are derived on it.

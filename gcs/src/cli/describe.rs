@@ -44,6 +44,7 @@ pub fn vehicle_json(v: &Vehicle, now: f64, lost_after: f64) -> Value {
         "zeta_e": t.zetas().map(|z| z[0]),
         "zeta_c": t.zetas().map(|z| z[1]),
         "weights": t.weights_trimmed(),
+        "weight_axes": t.weight_layout.map(|l| l.counts),
         "mission": t.mission.as_ref().map(|(seq, total, state)| json!({
             "current": seq, "total": total, "state": state
         })),

@@ -7,7 +7,8 @@
 //! NAMED_VALUE_FLOAT carries the unwrapped travel ("TRAVEL"), its target ("TRAV_TGT"), the
 //! errors ("ERR_E", "ERR_P", "ERR_T"), "ZETA_E", "ZETA_C" and the virtual inputs "V1", "V2",
 //! "U2"; ACTUATOR_OUTPUT_STATUS actuator[0]/[1] are the front/back rotor forces (N);
-//! DEBUG_FLOAT_ARRAY "WEIGHTS" carries the adapted weights in chunks of 58.
+//! DEBUG_FLOAT_ARRAY "WEIGHTS" carries the adapted weights in chunks of 58, and "WEIGHT_AX"
+//! how many of them belong to ε, θ, ψ (`heli_protocol::telemetry::weights::Layout`).
 
 use std::collections::BTreeMap;
 
@@ -77,8 +78,10 @@ pub struct Telemetry {
     pub named: BTreeMap<String, f64>,
     /// The fuzzy weights (chunks joined in array_id order, with the last chunk's padding).
     pub weights: Vec<f64>,
-    /// How many weights have ever been non-zero (the count the messages do not carry).
+    /// How many weights have ever been non-zero (the count when no layout was received).
     pub weights_seen: usize,
+    /// The last weights layout received: the count per axis.
+    pub weight_layout: Option<weights::Layout>,
     /// MISSION_CURRENT: current item, total, state name.
     pub mission: Option<(u16, u16, String)>,
     /// Last MISSION_ITEM_REACHED seq.
@@ -206,6 +209,10 @@ impl Telemetry {
                 self.history.back.push(now, f[1]);
             }
             MavMessage::DEBUG_FLOAT_ARRAY(d) => {
+                if let Some(layout) = weights::Layout::from_message(d) {
+                    self.weight_layout = Some(layout);
+                    return;
+                }
                 let Some(start) = weights::offset(d) else {
                     return;
                 };
@@ -235,11 +242,21 @@ impl Telemetry {
         }
     }
 
-    /// The weights without the zero padding of the last chunk. The messages do not say how
-    /// many weights there are, so the count is the most that have ever been non-zero (a
-    /// weight that is exactly zero right now still counts once it has moved).
+    /// The weights without the zero padding of the last chunk: as many as the layout says,
+    /// or, before a layout arrived (or when it asks for more than were received), the most
+    /// that have ever been non-zero (a weight that is exactly zero right now still counts
+    /// once it has moved).
     pub fn weights_trimmed(&self) -> &[f64] {
-        &self.weights[..self.weights_seen.min(self.weights.len())]
+        match self.weight_split() {
+            Some(_) => &self.weights[..self.weight_layout.map_or(0, |l| l.total())],
+            None => &self.weights[..self.weights_seen.min(self.weights.len())],
+        }
+    }
+
+    /// The weights of ε, θ, ψ as the layout splits them; `None` without a layout that the
+    /// received weights fill.
+    pub fn weight_split(&self) -> Option<[(weights::Axis, &[f64]); 3]> {
+        self.weight_layout?.split(&self.weights)
     }
 }
 
@@ -375,6 +392,16 @@ mod tests {
         data[2] = 0.0;
         t.update(&weights_chunk(2, data), 0.0);
         assert_eq!(t.weights_trimmed().len(), 61);
+        assert!(t.weight_split().is_none(), "no layout yet");
+        // The layout of it2 with the gravity weight: 26 + 25 + 25 = 76, the trailing ones
+        // still zero.
+        let layout = weights::Layout::new([26, 25, 25]);
+        t.update(&MavMessage::DEBUG_FLOAT_ARRAY(layout.message(0)), 0.0);
+        assert_eq!(t.weight_layout, Some(layout));
+        assert_eq!(t.weights_trimmed().len(), 76);
+        let [(_, e), (_, p), (_, tr)] = t.weight_split().expect("split");
+        assert_eq!((e.len(), p.len(), tr.len()), (26, 25, 25));
+        assert_eq!(tr[7], 0.5, "weight 58 is the eighth of travel");
         t.update(
             &MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
                 seq: 1,

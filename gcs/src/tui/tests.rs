@@ -168,6 +168,30 @@ fn waiting_screen_then_live_vehicle() {
 }
 
 #[test]
+fn weights_are_split_by_the_layout_the_vehicle_sends() {
+    use heli_protocol::telemetry::weights::{Layout, messages};
+    let mut r = Rig::new();
+    // it2 with the gravity weight on elevation: 26 + 25 + 25 = 76 weights, all non-zero.
+    let w: Vec<f64> = (0..76).map(|k| 1.0 + f64::from(k)).collect();
+    let layout = Layout::new([26, 25, 25]);
+    let mut inputs = vec![frame(1, 0, heartbeat(FlightMode::Track, true))];
+    for (i, m) in messages(&layout, &w, 0).into_iter().enumerate() {
+        inputs.push(frame(1, i as u8 + 1, MavMessage::DEBUG_FLOAT_ARRAY(m)));
+    }
+    r.step(inputs, 0.1);
+    let s = r.screen();
+    let bars = |axis: &str| {
+        let line = s
+            .lines()
+            .find(|l| l.contains(&format!("  {axis} ")))
+            .unwrap_or_else(|| panic!("no {axis} weights line in\n{s}"));
+        line.chars().filter(|c| ('▁'..='█').contains(c)).count()
+    };
+    assert!(s.contains("weights 76"), "{s}");
+    assert_eq!([bars("ε"), bars("θ"), bars("ψ")], [26, 25, 25], "{s}");
+}
+
+#[test]
 fn arming_asks_first_and_then_sends_the_command() {
     let mut r = Rig::new();
     r.step(

@@ -13,9 +13,11 @@ use ratatui::widgets::{
 use super::app::{App, KEYS, Overlay, Tone};
 use super::param_browser::ParamBrowser;
 use crate::model::history::History;
+use crate::model::telemetry::Telemetry;
 use crate::model::{Connection, Gcs, Vehicle};
 use heli_protocol::dialect::MavSeverity;
 use heli_protocol::telemetry::NamedValue;
+use heli_protocol::telemetry::weights::Axis as WeightAxis;
 
 fn fmt(v: Option<f64>, decimals: usize) -> String {
     v.map_or_else(|| "—".into(), |x| format!("{x:.decimals$}"))
@@ -151,7 +153,7 @@ fn state_panel(f: &mut Frame, area: Rect, v: &Vehicle, gcs: &Gcs, now: f64) {
             "weights {}  |w|max {max:.3}  rms {rms:.3}",
             w.len()
         )));
-        for (name, group) in weight_groups(w) {
+        for (name, group) in weight_groups(t) {
             lines.push(Line::from(format!("  {name} {}", bars(group, max, 34))));
         }
     }
@@ -169,14 +171,24 @@ fn state_panel(f: &mut Frame, area: Rect, v: &Vehicle, gcs: &Gcs, now: f64) {
     f.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-/// The weights split per axis as the vehicle sends them (ε, θ, ψ, the protocol's
-/// `WEIGHT_AXES`: three equal groups when the count divides by three), else one group.
-fn weight_groups(w: &[f64]) -> Vec<(&'static str, &[f64])> {
-    if w.len() >= 3 && w.len().is_multiple_of(3) {
-        let n = w.len() / 3;
-        vec![("ε", &w[..n]), ("θ", &w[n..2 * n]), ("ψ", &w[2 * n..])]
-    } else {
-        vec![("w", w)]
+/// The weights split per axis by the layout the vehicle sends with them (ε, θ, ψ, the
+/// protocol's `WEIGHT_AXES`; an axis without weights is left out), else one group.
+fn weight_groups(t: &Telemetry) -> Vec<(&'static str, &[f64])> {
+    match t.weight_split() {
+        Some(split) => split
+            .into_iter()
+            .filter(|(_, w)| !w.is_empty())
+            .map(|(axis, w)| (axis_symbol(axis), w))
+            .collect(),
+        None => vec![("w", t.weights_trimmed())],
+    }
+}
+
+fn axis_symbol(axis: WeightAxis) -> &'static str {
+    match axis {
+        WeightAxis::Elevation => "ε",
+        WeightAxis::Pitch => "θ",
+        WeightAxis::Travel => "ψ",
     }
 }
 

@@ -220,6 +220,7 @@ fn write_job(dir: &Path, job: &Job) -> anyhow::Result<usize> {
                 &path,
                 &title,
                 &c.result.samples,
+                c.result.weight_axes,
             )?))
         }
         Job::Comparison(group) => {

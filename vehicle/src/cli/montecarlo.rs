@@ -156,6 +156,7 @@ fn fly_one(mc: &MonteCarlo, index: usize, out: Option<&Path>) -> anyhow::Result<
             &dir.join(format!("{stem}_weights.png")),
             &format!("{title}: adapted weights"),
             &r.samples,
+            r.weight_axes,
         )?;
     }
     stdout.flush()?;

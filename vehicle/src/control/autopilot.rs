@@ -385,6 +385,10 @@ impl Controller for Decoupled {
         w.extend(self.travel.weights());
         w
     }
+
+    fn weight_axes(&self) -> [usize; 3] {
+        [&self.elevation, &self.pitch, &self.travel].map(|law| law.weights().len())
+    }
 }
 
 #[cfg(test)]

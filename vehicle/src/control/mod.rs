@@ -178,6 +178,11 @@ pub trait Controller: Send {
     fn weights(&self) -> Vec<f64> {
         Vec::new()
     }
+    /// How many of [`Controller::weights`] belong to ε, θ, ψ (their sum is its length; each
+    /// controller has its own counts, e.g. it2 with a gravity term on ε: 26, 25, 25).
+    fn weight_axes(&self) -> [usize; 3] {
+        [0; 3]
+    }
 }
 
 /// What a single-axis law is given: error, error rate, reference, and the measured angle.

@@ -279,6 +279,28 @@ mod tests {
     }
 
     #[test]
+    fn every_controller_counts_its_weights_per_axis() {
+        // The checked-in gains: it2 and t1 with the gravity weight on elevation only.
+        for profile in ["paper", "rig"] {
+            let g = Gains::tuned(profile).expect("a built-in profile");
+            for kind in ControllerKind::ALL {
+                let c = build(kind, &g).expect("builds");
+                let axes = c.weight_axes();
+                assert_eq!(
+                    axes.iter().sum::<usize>(),
+                    c.weights().len(),
+                    "{profile}/{kind}"
+                );
+                if matches!(kind, ControllerKind::It2 | ControllerKind::T1) {
+                    assert_eq!(axes, [26, 25, 25], "{profile}/{kind}");
+                }
+            }
+        }
+        let plain = build(ControllerKind::It2, &Gains::default()).expect("builds");
+        assert_eq!(plain.weight_axes(), [25, 25, 25], "no gravity term");
+    }
+
+    #[test]
     fn gains_files_hold_no_plant_limits() {
         // The rotor limits are the profile's (eval::run::gains_for_profile), never a gain.
         let e = Gains::from_toml_str("[autopilot]\nrotor_max = 2.85\n").unwrap_err();

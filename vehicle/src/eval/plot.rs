@@ -152,40 +152,42 @@ pub fn control_traces(samples: &[Sample]) -> Vec<Trace> {
         .collect()
 }
 
-/// The adapted weights split per axis: three equal groups (ε, θ, ψ, the order of
-/// `Controller::weights`) when the count divides by three, else one group. Empty when the
-/// controller adapts nothing.
-pub fn weight_groups(samples: &[Sample]) -> Vec<(String, Vec<Trace>)> {
+/// The adapted weights split per axis by the controller's own counts `axes` (ε, θ, ψ, the
+/// order of `Controller::weights`; an axis without weights gets no group), or one group when
+/// the counts do not add up to the samples' weights. Empty when the controller adapts nothing.
+pub fn weight_groups(samples: &[Sample], axes: [usize; 3]) -> Vec<(String, Vec<Trace>)> {
     let n = samples.first().map_or(0, |s| s.weights.len());
     if n == 0 {
         return Vec::new();
     }
-    let (groups, names): (usize, &[&str]) = if n.is_multiple_of(3) {
-        (
-            3,
-            &[
-                "elevation ε (roll) weights",
-                "pitch θ weights",
-                "travel ψ (yaw) weights",
-            ],
-        )
+    const NAMES: [&str; 3] = [
+        "elevation ε (roll) weights",
+        "pitch θ weights",
+        "travel ψ (yaw) weights",
+    ];
+    let groups: Vec<(&str, usize, usize)> = if axes.iter().sum::<usize>() == n {
+        let starts = [0, axes[0], axes[0] + axes[1]];
+        (0..3)
+            .filter(|&g| axes[g] > 0)
+            .map(|g| (NAMES[g], starts[g], axes[g]))
+            .collect()
     } else {
-        (1, &["adapted parameters"])
+        vec![("adapted parameters", 0, n)]
     };
-    let per = n / groups;
-    (0..groups)
-        .map(|g| {
-            let traces = (0..per)
+    groups
+        .into_iter()
+        .map(|(name, start, len)| {
+            let traces = (0..len)
                 .map(|i| Trace {
                     label: format!("W{}", i + 1),
                     values: samples
                         .iter()
-                        .map(|s| s.weights.get(g * per + i).copied().unwrap_or(f64::NAN))
+                        .map(|s| s.weights.get(start + i).copied().unwrap_or(f64::NAN))
                         .collect(),
                     color: PALETTE[i % PALETTE.len()],
                 })
                 .collect();
-            (names[g].to_string(), traces)
+            (name.to_string(), traces)
         })
         .collect()
 }
@@ -242,10 +244,16 @@ pub fn run_figure(path: &Path, title: &str, samples: &[Sample]) -> Result<(), Pl
     grid(path, title, (1200, 900), &cells, &times(samples))
 }
 
-/// Figure 5-style weights figure, one panel per axis. Returns false (and writes nothing)
-/// when the controller adapts no weights.
-pub fn weights_figure(path: &Path, title: &str, samples: &[Sample]) -> Result<bool, PlotError> {
-    let groups = weight_groups(samples);
+/// Figure 5-style weights figure, one panel per axis (`axes`: the controller's weights of
+/// ε, θ, ψ, [`weight_groups`]). Returns false (and writes nothing) when the controller adapts
+/// no weights.
+pub fn weights_figure(
+    path: &Path,
+    title: &str,
+    samples: &[Sample],
+    axes: [usize; 3],
+) -> Result<bool, PlotError> {
+    let groups = weight_groups(samples, axes);
     if groups.is_empty() {
         return Ok(false);
     }
@@ -343,11 +351,24 @@ mod tests {
     }
 
     #[test]
-    fn weights_split_per_axis_when_they_can() {
-        assert_eq!(weight_groups(&samples(3, 21)).len(), 3);
-        assert_eq!(weight_groups(&samples(3, 21))[1].1.len(), 7);
-        assert_eq!(weight_groups(&samples(3, 4)).len(), 1);
-        assert!(weight_groups(&samples(3, 0)).is_empty());
+    fn weights_split_by_the_controllers_counts() {
+        // it2 with the gravity weight on elevation: 26 + 25 + 25.
+        let g = weight_groups(&samples(3, 76), [26, 25, 25]);
+        let lens: Vec<_> = g.iter().map(|(_, t)| t.len()).collect();
+        assert_eq!(lens, [26, 25, 25]);
+        assert!(g[0].0.starts_with("elevation") && g[2].0.starts_with("travel"));
+        // Weight k of the samples is k·t: the first pitch weight is weight 26.
+        assert_eq!(g[1].1[0].values[1], 26.0 * 0.01);
+        assert_eq!(g[2].1[24].values[1], 75.0 * 0.01);
+        assert_eq!(weight_groups(&samples(3, 21), [7, 7, 7]).len(), 3);
+        let only_e = weight_groups(&samples(3, 4), [4, 0, 0]);
+        assert_eq!((only_e.len(), only_e[0].1.len()), (1, 4));
+        let wrong = weight_groups(&samples(3, 76), [25, 25, 25]);
+        assert_eq!(
+            (wrong.len(), wrong[0].0.as_str()),
+            (1, "adapted parameters")
+        );
+        assert!(weight_groups(&samples(3, 0), [0; 3]).is_empty());
     }
 
     #[test]
@@ -357,8 +378,8 @@ mod tests {
         let s = samples(200, 21);
         let runs = [("it2", s.as_slice()), ("pid", s.as_slice())];
         run_figure(&dir.join("run.png"), "run", &s).unwrap();
-        assert!(weights_figure(&dir.join("w.png"), "weights", &s).unwrap());
-        assert!(!weights_figure(&dir.join("none.png"), "none", &samples(5, 0)).unwrap());
+        assert!(weights_figure(&dir.join("w.png"), "weights", &s, [7, 7, 7]).unwrap());
+        assert!(!weights_figure(&dir.join("none.png"), "none", &samples(5, 0), [0; 3]).unwrap());
         comparison_figure(&dir.join("cmp.png"), "cmp", &runs).unwrap();
         for f in ["run.png", "w.png", "cmp.png"] {
             let bytes = std::fs::read(dir.join(f)).unwrap();

@@ -105,6 +105,8 @@ pub struct RunResult {
     pub metrics: Metrics,
     /// The time series, when recorded.
     pub samples: Vec<Sample>,
+    /// How many of each sample's weights belong to ε, θ, ψ (the controller's own counts).
+    pub weight_axes: [usize; 3],
 }
 
 /// The gains with the limits a vehicle flying this profile is configured with. This is the
@@ -266,6 +268,7 @@ pub fn run_with_extras(spec: &RunSpec<'_>) -> anyhow::Result<(RunResult, RunExtr
         RunResult {
             metrics: acc.finish(),
             samples,
+            weight_axes: pilot.weight_axes(),
         },
         extras,
     ))

@@ -5,7 +5,8 @@ use super::run::Sample;
 use std::io::{self, Write};
 
 /// The fixed leading columns (angles, references, errors in ε, θ, ψ order; controls;
-/// rotor forces). Weight columns `w0`, `w1`, … follow, ε's then ψ's then θ's.
+/// rotor forces). Weight columns `w0`, `w1`, … follow: ε's, then θ's, then ψ's, as many of
+/// each as the controller has (`RunResult::weight_axes`; it2 with the gravity term: 26, 25, 25).
 pub const COLUMNS: [&str; 15] = [
     "t",
     "elevation",

@@ -251,6 +251,7 @@ mod tests {
                     bounded_end: zeta_e.is_finite(),
                 },
                 samples: Vec::new(),
+                weight_axes: [0; 3],
             },
         }
     }

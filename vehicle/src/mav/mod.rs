@@ -61,6 +61,8 @@ pub struct Snapshot {
     pub errors: [f64; 3],
     /// Adapted weights of the active controller.
     pub weights: Vec<f64>,
+    /// How many of `weights` belong to ε, θ, ψ (sent with them).
+    pub weight_axes: [usize; 3],
     /// Running ζ_e = ∫(e_ε² + e_ψ² + e_θ²) dt of [`Self::errors`] since arming (eq. 31a).
     pub zeta_e: f64,
     /// Running ζ_c = ∫(v1² + v2² + u2²) dt since arming (eq. 31b).

@@ -251,10 +251,13 @@ impl ProtocolMachine {
                     })
                     .collect()
             }
-            id::DEBUG_FLOAT_ARRAY => weights::chunks(&snap.weights, us(t))
-                .into_iter()
-                .map(MavMessage::DEBUG_FLOAT_ARRAY)
-                .collect(),
+            id::DEBUG_FLOAT_ARRAY => {
+                let layout = weights::Layout::new(snap.weight_axes);
+                weights::messages(&layout, &snap.weights, us(t))
+                    .into_iter()
+                    .map(MavMessage::DEBUG_FLOAT_ARRAY)
+                    .collect()
+            }
             id::MISSION_CURRENT => {
                 let n = self.missions.items().len();
                 let state = match (n, self.runner.state()) {

@@ -10,6 +10,7 @@ use super::*;
 use crate::link::{Inbound, InboundMessage};
 use heli_protocol::dialect::*;
 use heli_protocol::param_id::{decode_param_id, encode_param_id};
+use heli_protocol::telemetry::weights;
 use heli_protocol::{MavHeader, station};
 use std::f64::consts::PI;
 
@@ -809,6 +810,7 @@ fn telemetry_content_maps_the_axes() {
     h.snap.output.front = 2.5;
     h.snap.output.back = 2.0;
     h.snap.weights = (0..70).map(f64::from).collect();
+    h.snap.weight_axes = [26, 25, 19];
     let out = h.run(1.0, false);
     let m = msgs(&out);
     let att = m
@@ -852,13 +854,20 @@ fn telemetry_content_maps_the_axes() {
         .iter()
         .filter_map(|m| {
             if let MavMessage::DEBUG_FLOAT_ARRAY(a) = m {
-                Some(a.array_id)
+                Some(a)
             } else {
                 None
             }
         })
         .collect();
-    assert_eq!(&arrays[..2], &[1, 2], "70 weights in two arrays");
+    let ids: Vec<_> = arrays.iter().take(3).map(|a| a.array_id).collect();
+    assert_eq!(
+        ids,
+        [1, 2, 0],
+        "70 weights in two arrays, then their layout"
+    );
+    let layout = weights::Layout::from_message(arrays[2]).expect("the layout message");
+    assert_eq!(layout.counts, [26, 25, 19]);
 }
 
 // ---------------------------------------------------------------- missions

@@ -183,6 +183,11 @@ impl VehicleCore {
             } else {
                 Vec::new()
             },
+            weight_axes: if weights {
+                self.pilot.weight_axes()
+            } else {
+                [0; 3]
+            },
             zeta_e: self.metrics.zeta().0,
             zeta_c: self.metrics.zeta().1,
             health: self.health,
