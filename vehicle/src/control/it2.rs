@@ -183,6 +183,9 @@ impl It2AxisConfig {
     /// the error centres are Section 4.1's times this factor, the usual input scaling factor
     /// of a fuzzy controller) and the gravity term's γ_g when there is one, all log-scale;
     /// for a type-2 configuration also the footprint shared by every set ([`FOU_SEARCH`]).
+    /// The gravity term's PARAM `GGAMMA` is a row of its own (`gravity.gamma`, never
+    /// searched): present whatever the structure, it reads 0 where there is no term, and a
+    /// ground station turns the term on (cos ε) or off through it.
     /// (The scale of Q is left out: Γ, η̂ and Q₁₁ act on the adaptation only through their
     /// product, which `gamma_scale` already spans.)
     #[rustfmt::skip]
@@ -207,6 +210,10 @@ impl It2AxisConfig {
         GainSpec::new("gravity_gamma", "", Rule::Positive, "gamma_g of the gravity term (with gravity)",
             |a: &Self| a.gravity.map(|g| g.gamma),
             |a, v| if let Some(g) = a.gravity.as_mut() { g.gamma = v }).search(1e-3, 1e3),
+        GainSpec::new("gravity.gamma", "", Rule::NonNegative,
+            "gamma_g of the gravity term (0 = none; > 0 where none adds the cos(epsilon) term)",
+            |a: &Self| Some(a.gravity.map_or(0.0, |g| g.gamma)), Self::set_gravity_gamma)
+            .param("GGAMMA", 0.0, 1000.0),
     ])
     .checked(Self::check)
     .after_search(Self::tie_error_dynamics);
@@ -220,6 +227,16 @@ impl It2AxisConfig {
             ));
         }
         self.fuzzy().validate()
+    }
+
+    /// The PARAM of the gravity term: γ_g = `v` > 0 keeps the regressor (φ_g = cos ε, eq.
+    /// 1a's, where there was no term), 0 removes the term (the paper's law).
+    fn set_gravity_gamma(&mut self, v: f64) {
+        let regressor = self.gravity.map_or(GravityRegressor::Cos, |g| g.regressor);
+        self.gravity = (v > 0.0).then_some(GravityTerm {
+            regressor,
+            gamma: v,
+        });
     }
 
     /// After the tuner set λ: K_p = λ², K_d = 2λ, unless λ_A is free.

@@ -88,6 +88,7 @@ pub fn affected(section: Section) -> &'static [ControllerKind] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::it2::{GravityRegressor, GravityTerm};
     use crate::params::{Binding, PARAMS};
 
     /// Every dotted path of `v` with its number (the test's independent view of `Gains`).
@@ -111,32 +112,81 @@ mod tests {
         }
     }
 
-    fn flat(g: &Gains) -> Vec<(String, f64)> {
+    fn flat(g: &Gains) -> std::collections::BTreeMap<String, f64> {
         let mut out = Vec::new();
         numbers(&toml::Value::try_from(g).unwrap(), "", &mut out);
-        out
+        out.into_iter().collect()
+    }
+
+    /// The numbers of `after` that differ from `before` or are new, and the paths gone.
+    fn diff(g0: &Gains, g1: &Gains) -> (Vec<(String, f64)>, Vec<String>) {
+        let (before, after) = (flat(g0), flat(g1));
+        let changed = after
+            .iter()
+            .filter(|(k, v)| before.get(*k).is_none_or(|b| b.to_bits() != v.to_bits()))
+            .map(|(k, v)| (k.clone(), *v))
+            .collect();
+        let gone = before.keys().filter(|k| !after.contains_key(*k)).cloned();
+        (changed, gone.collect())
     }
 
     #[test]
     fn each_table_path_is_the_field_of_that_name_and_only_that_one() {
-        let base = Gains::default();
-        let before = flat(&base);
-        for p in PARAMS.iter() {
-            let Binding::Gain(path) = &p.binding else {
-                continue;
-            };
-            let mut g = base.clone();
-            set_gain(&mut g, path, 12345.5).unwrap_or_else(|| panic!("{path}"));
-            assert_eq!(gain_value(&g, path), Some(12345.5), "{path}");
-            let after = flat(&g);
-            let changed: Vec<_> = before
-                .iter()
-                .zip(&after)
-                .filter(|(a, b)| a.1.to_bits() != b.1.to_bits())
-                .map(|(_, b)| b.clone())
-                .collect();
-            assert_eq!(changed, vec![(path.clone(), 12345.5)], "{}", p.name);
+        // With and without the gravity term (its PARAM reads 0 and adds the term when set).
+        let mut with_gravity = Gains::default();
+        set_gain(&mut with_gravity, "it2.elevation.gravity.gamma", 2.0).expect("a PARAM row");
+        for base in [Gains::default(), with_gravity] {
+            for p in PARAMS.iter() {
+                let Binding::Gain(path) = &p.binding else {
+                    continue;
+                };
+                let mut g = base.clone();
+                set_gain(&mut g, path, 12345.5).unwrap_or_else(|| panic!("{path}"));
+                assert_eq!(gain_value(&g, path), Some(12345.5), "{path}");
+                let (changed, gone) = diff(&base, &g);
+                assert_eq!(changed, vec![(path.clone(), 12345.5)], "{}", p.name);
+                assert!(gone.is_empty(), "{}: {gone:?}", p.name);
+            }
         }
+    }
+
+    #[test]
+    fn the_gravity_term_is_a_parameter_whatever_the_structure() {
+        let path = "it2.elevation.gravity.gamma";
+        // The paper's law (Gains::default): no term, the PARAM reads 0, the tuner has none.
+        let mut g = Gains::default();
+        assert_eq!(gain_value(&g, path), Some(0.0));
+        assert_eq!(g.it2.elevation.gravity, None);
+        // Set > 0: the cos ε term with that γ_g, one more weight on elevation.
+        set_gain(&mut g, path, 0.5).expect("a PARAM row");
+        let want = GravityTerm {
+            regressor: GravityRegressor::Cos,
+            gamma: 0.5,
+        };
+        assert_eq!(g.it2.elevation.gravity, Some(want));
+        validate_change(&g, path).expect("flies");
+        let c = crate::control::registry::build(ControllerKind::It2, &g).expect("builds");
+        assert_eq!(c.weight_axes(), [26, 25, 25]);
+        assert_eq!(gain_value(&g, "it2.elevation.gravity_gamma"), Some(0.5));
+        // A constant regressor keeps its regressor; 0 removes the term.
+        g.it2.elevation.gravity = Some(GravityTerm {
+            regressor: GravityRegressor::Constant,
+            gamma: 1.0,
+        });
+        set_gain(&mut g, path, 3.0).expect("a PARAM row");
+        assert_eq!(
+            g.it2.elevation.gravity.map(|t| (t.regressor, t.gamma)),
+            Some((GravityRegressor::Constant, 3.0))
+        );
+        set_gain(&mut g, path, 0.0).expect("a PARAM row");
+        assert_eq!(g.it2.elevation.gravity, None);
+        assert_eq!(gain_value(&g, path), Some(0.0));
+        // The checked-in gains fly it on elevation: their γ_g is what the PARAM reads.
+        let paper = Gains::tuned("paper").expect("checked-in gains");
+        let gamma = |k: &str| gain_value(&paper, &format!("{k}.elevation.gravity.gamma"));
+        assert_eq!(gamma("it2"), paper.it2.elevation.gravity.map(|t| t.gamma));
+        assert_eq!(gamma("t1"), paper.t1.elevation.gravity.map(|t| t.gamma));
+        assert!(gamma("it2").is_some_and(|v| v > 0.0));
     }
 
     #[test]
