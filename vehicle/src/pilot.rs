@@ -62,11 +62,7 @@ impl Pilot {
             controller: c,
             gains,
             last: Output::default(),
-            last_obs: Observation {
-                t: first.t,
-                angles: first.angles,
-                rates: [0.0; 3],
-            },
+            last_obs: Observation::new(first.t, first.angles, [0.0; 3]),
         })
     }
 
@@ -83,14 +79,11 @@ impl Pilot {
             Some(r) => r,
             None => self.estimator.update(m.angles, dt).1,
         };
-        let obs = Observation {
-            t: m.t,
-            angles: m.angles,
-            rates,
-        };
+        // cos ε once for the tick: the controller's and the hover estimate's.
+        let obs = Observation::new(m.t, m.angles, rates);
         let reference = self.reference.step(m.t, dt);
         let out = self.controller.update(&obs, &reference, dt);
-        self.adapt_reference(m.angles[0], &reference, &out, dt);
+        self.adapt_reference(&obs, &reference, &out, dt);
         self.last = out;
         self.last_obs = obs;
         out
@@ -99,11 +92,12 @@ impl Pilot {
     /// Update the hover-thrust estimate with this period's command and scale the flight
     /// reference's limits for the next period (docs/control.md §2; no effect on the paper's
     /// reference or with the adaptation off).
-    fn adapt_reference(&mut self, elevation: f64, reference: &Reference, out: &Output, dt: f64) {
+    fn adapt_reference(&mut self, obs: &Observation, reference: &Reference, out: &Output, dt: f64) {
         if self.gains.reference.limits.is_none() {
             return;
         }
-        let h = self.hover.update(elevation, reference, out, dt);
+        let (elevation, cos) = (obs.angles[0], obs.cos_elevation);
+        let h = self.hover.update_at(elevation, cos, reference, out, dt);
         self.apply_hover(h);
     }
 
@@ -212,11 +206,7 @@ impl Pilot {
         self.hover.reset(m.angles[0]);
         self.hover_applied = self.hover.nominal();
         self.last = Output::default();
-        self.last_obs = Observation {
-            t: m.t,
-            angles: m.angles,
-            rates: [0.0; 3],
-        };
+        self.last_obs = Observation::new(m.t, m.angles, [0.0; 3]);
     }
 
     /// The active controller (the tests' view of a switch).

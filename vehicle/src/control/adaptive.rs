@@ -262,7 +262,7 @@ impl AdaptiveLaw {
         };
         let xr = acc_ref - self.lambda * input.de;
         if self.n == 2 {
-            [xr, -input.elevation.cos()]
+            [xr, -input.cos_elevation]
         } else {
             [xr, 0.0]
         }
@@ -365,6 +365,7 @@ mod tests {
             reference,
             x: e,
             elevation,
+            cos_elevation: elevation.cos(),
         }
     }
 

@@ -102,7 +102,9 @@ pub fn total_thrust(v1: f64, v2: f64, elevation: f64, sign: f64, cfg: &Autopilot
     thrust_at(v1, v2, guarded_cos(elevation, cfg), sign, cfg)
 }
 
-/// cos ε, at least `cos_min`: what eqs (5) and (6) divide by.
+/// cos ε, at least `cos_min`: what eqs (5) and (6) divide by (test-only: [`Decoupled`]
+/// takes cos ε from the observation).
+#[cfg(test)]
 fn guarded_cos(elevation: f64, cfg: &AutopilotConfig) -> f64 {
     elevation.cos().max(cfg.cos_min)
 }
@@ -290,12 +292,12 @@ fn axis_input(obs: &Observation, axis: usize, reference: RefPoint) -> AxisInput 
         reference,
         x: obs.angles[axis],
         elevation: obs.angles[ELEVATION],
+        cos_elevation: obs.cos_elevation,
     }
 }
 
 impl Controller for Decoupled {
     fn update(&mut self, obs: &Observation, reference: &Reference, dt: f64) -> Output {
-        let eps = obs.angles[ELEVATION];
         let lim = self.cfg.signal_limit;
         let in_e = axis_input(obs, ELEVATION, reference.elevation);
         let raw_v1 = self.elevation.update(&in_e, dt);
@@ -308,7 +310,7 @@ impl Controller for Decoupled {
         self.thrust_sign = collective_sign(v1, self.cfg.v1_min, self.thrust_sign);
         let sign = self.thrust_sign;
         // cos ε and θ* once for the tick: the pitch command here and eqs (5)–(6) below.
-        let c = guarded_cos(eps, &self.cfg);
+        let c = obs.cos_elevation.max(self.cfg.cos_min);
         let theta_free = pitch_at(v1, v2, c, sign, &self.cfg);
         self.pitch_filter
             .set_target(theta_free.clamp(-self.cfg.pitch_limit, self.cfg.pitch_limit));

@@ -168,16 +168,29 @@ impl HoverEstimate {
         *self = Self::new(self.cfg, self.nominal, self.mu, elevation);
     }
 
-    /// One control period: the elevation ε measured this period (rad), the reference the
-    /// controller was given, and its output. Returns ĥ.
+    /// [`HoverEstimate::update_at`] taking cos ε itself (test-only: the pilot hands in its own).
+    #[cfg(test)]
     pub fn update(&mut self, elevation: f64, reference: &Reference, out: &Output, dt: f64) -> f64 {
+        self.update_at(elevation, elevation.cos(), reference, out, dt)
+    }
+
+    /// One control period: the elevation ε measured this period (rad) and `c` = its cos ε
+    /// (the pilot's, taken once per tick: [`crate::control::Observation::cos_elevation`]),
+    /// the reference the controller was given, and its output. Returns ĥ.
+    pub fn update_at(
+        &mut self,
+        elevation: f64,
+        c: f64,
+        reference: &Reference,
+        out: &Output,
+        dt: f64,
+    ) -> f64 {
         if !(self.cfg.enabled() && dt > 0.0 && dt.is_finite()) {
             return self.estimate;
         }
         if elevation - self.start_elevation >= self.cfg.lift_off {
             self.airborne = true;
         }
-        let c = elevation.cos();
         let sample = (out.v1 - self.mu * reference.elevation.acc) / c;
         let take = self.airborne
             && out.fault.is_none()

@@ -88,10 +88,11 @@ pub struct GravityTerm {
 }
 
 impl GravityTerm {
-    fn phi(&self, elevation: f64) -> f64 {
+    /// φ_g given cos ε.
+    fn phi(&self, cos_elevation: f64) -> f64 {
         match self.regressor {
             GravityRegressor::Constant => 1.0,
-            GravityRegressor::Cos => elevation.cos(),
+            GravityRegressor::Cos => cos_elevation,
         }
     }
 }
@@ -487,7 +488,7 @@ impl AxisLaw for It2Law {
                 .regressor_dense(input.e, input.de, &mut self.phi[..self.rules]);
         }
         if let Some(g) = self.gravity {
-            self.phi[self.rules] = g.phi(input.elevation);
+            self.phi[self.rules] = g.phi(input.cos_elevation);
         }
         let e1 = self.eta * (self.p21 * input.e + self.p22 * input.de);
         let fuzzy = match active {
@@ -566,7 +567,7 @@ mod tests {
             let l = &mut self.law;
             l.fuzzy.regressor(input.e, input.de, &mut l.phi[..l.rules]);
             if let Some(g) = l.gravity {
-                l.phi[l.rules] = g.phi(input.elevation);
+                l.phi[l.rules] = g.phi(input.cos_elevation);
             }
             let fuzzy: f64 = l.phi.iter().zip(&l.weights).map(|(p, w)| p * w).sum();
             let e1 = l.eta * (l.p21 * input.e + l.p22 * input.de);
@@ -618,7 +619,7 @@ mod tests {
             let law = It2Law::new(&cfg).unwrap();
             let mut dense = DenseLaw { previous: law.weights.clone(), law };
             for (e, de, elevation, sat) in steps {
-                let i = AxisInput { e, de, elevation, ..Default::default() };
+                let i = AxisInput { e, de, elevation, cos_elevation: elevation.cos(), ..Default::default() };
                 let (a, b) = (fast.update(&i, 0.01), dense.update(&i, 0.01));
                 prop_assert_eq!(a.to_bits(), b.to_bits());
                 let limits = Limits { upper: sat & 1 != 0, lower: sat & 2 != 0 };
@@ -723,6 +724,7 @@ mod tests {
         let mut law = It2Law::new(&with_gravity(GravityRegressor::Cos)).unwrap();
         let low = AxisInput {
             elevation: 0.5,
+            cos_elevation: 0.5_f64.cos(),
             ..input(-0.02, 0.0)
         };
         // Zero weights: the PD backbone alone.
@@ -747,6 +749,7 @@ mod tests {
         let mut law = It2Law::new(&with_gravity(GravityRegressor::Constant)).unwrap();
         let i = AxisInput {
             elevation: 1.0,
+            cos_elevation: 1.0_f64.cos(),
             ..input(0.004, 0.3)
         };
         law.preset(&i, 3.5);

@@ -339,7 +339,7 @@ impl Controller for Lqr {
         let Some((k, _)) = self.gain else {
             return self.safe_output(out);
         };
-        let (eps, theta) = (obs.angles[ELEVATION], obs.angles[PITCH]);
+        let theta = obs.angles[PITCH];
         let dx = self.deviation(obs, reference);
         let plim = self.autopilot.pitch_limit.min(self.cfg.pitch_limit);
         let theta_free = Self::pitch_reference(&k, &dx);
@@ -364,7 +364,7 @@ impl Controller for Lqr {
             front,
             back,
             v1: theta.cos() * applied[0],
-            v2: eps.cos() * theta.sin() * applied[0],
+            v2: obs.cos_elevation * theta.sin() * applied[0],
             u2: applied[1],
             pitch_ref: RefPoint {
                 pos: theta_ref,
@@ -492,11 +492,7 @@ mod tests {
         let cfg = LqrConfig::default();
         let mut ctrl = Lqr::new(cfg.clone(), AutopilotConfig::default());
         let k = *ctrl.gain().unwrap();
-        let obs = Observation {
-            t: 0.0,
-            angles: [0.01, 0.02, -0.03],
-            rates: [0.1, 0.0, 0.05],
-        };
+        let obs = Observation::new(0.0, [0.01, 0.02, -0.03], [0.1, 0.0, 0.05]);
         let out = ctrl.update(&obs, &Reference::default(), 0.01);
         let x = SVector::<f64, N>::from([0.01, 0.02, -0.03, 0.1, 0.0, 0.05, 0.0, 0.0]);
         let u = -(k * x);
@@ -506,10 +502,7 @@ mod tests {
         assert!((out.v2 - 0.01_f64.cos() * 0.02_f64.sin() * u1).abs() < 1e-12);
         // A far-off elevation saturates u1 at the signal limit and freezes ∫e_ε.
         let mut ctrl = Lqr::new(cfg.clone(), AutopilotConfig::default());
-        let low = Observation {
-            angles: [-1.0, 0.0, 0.0],
-            ..obs
-        };
+        let low = Observation::new(obs.t, [-1.0, 0.0, 0.0], obs.rates);
         for _ in 0..1000 {
             let out = ctrl.update(&low, &Reference::default(), 0.01);
             assert!((out.front + out.back - 20.0).abs() < 1e-12);
@@ -527,11 +520,7 @@ mod tests {
             ..Default::default()
         };
         let mut ctrl = Lqr::new(LqrConfig::default(), ap);
-        let low = Observation {
-            t: 0.0,
-            angles: [-0.5, 0.0, 0.0],
-            rates: [0.0; 3],
-        };
+        let low = Observation::new(0.0, [-0.5, 0.0, 0.0], [0.0; 3]);
         for _ in 0..5000 {
             let out = ctrl.update(&low, &Reference::default(), 0.01);
             assert!((out.front + out.back - 5.7).abs() < 1e-12);
@@ -542,11 +531,7 @@ mod tests {
     #[test]
     fn handover_gives_requested_output() {
         let mut ctrl = Lqr::new(LqrConfig::default(), AutopilotConfig::default());
-        let obs = Observation {
-            t: 1.0,
-            angles: [0.1, 0.05, 0.4],
-            rates: [0.02, -0.1, 0.1],
-        };
+        let obs = Observation::new(1.0, [0.1, 0.05, 0.4], [0.02, -0.1, 0.1]);
         let r = Reference {
             elevation: RefPoint {
                 pos: 0.12,
@@ -577,10 +562,7 @@ mod tests {
         let mut ctrl = Lqr::new(LqrConfig::default(), AutopilotConfig::default());
         let ok = Observation::default();
         let good = ctrl.update(&ok, &Reference::default(), 0.01);
-        let bad = Observation {
-            angles: [f64::NAN, 0.0, 0.0],
-            ..ok
-        };
+        let bad = Observation::new(ok.t, [f64::NAN, 0.0, 0.0], ok.rates);
         let out = ctrl.update(&bad, &Reference::default(), 0.01);
         assert_eq!(out.fault, Some(Fault::NonFinite));
         assert_eq!((out.front, out.back), (good.front, good.back));

@@ -61,7 +61,7 @@ pub struct Reference {
 }
 
 /// What a controller is given each control tick.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Observation {
     /// Time since start, s.
     pub t: f64,
@@ -69,6 +69,29 @@ pub struct Observation {
     pub angles: [f64; 3],
     /// Angular rates ε̇, θ̇, ψ̇, rad/s: measured where the plant provides them, else estimated.
     pub rates: [f64; 3],
+    /// cos ε of `angles` (libm), taken once per tick for everyone who needs it (the
+    /// autopilot's eqs 5–6, gravity regressors, the hover estimate): build with
+    /// [`Observation::new`] so that it matches the angle.
+    pub cos_elevation: f64,
+}
+
+impl Observation {
+    /// The observation of `angles` and `rates` at time `t`, with their cos ε.
+    pub fn new(t: f64, angles: [f64; 3], rates: [f64; 3]) -> Self {
+        Self {
+            t,
+            angles,
+            rates,
+            cos_elevation: angles[ELEVATION].cos(),
+        }
+    }
+}
+
+impl Default for Observation {
+    /// At rest at zero angles (cos ε = 1).
+    fn default() -> Self {
+        Self::new(0.0, [0.0; 3], [0.0; 3])
+    }
 }
 
 /// Why a controller's output was replaced by the safe output.
@@ -186,7 +209,7 @@ pub trait Controller: Send {
 }
 
 /// What a single-axis law is given: error, error rate, reference, and the measured angle.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxisInput {
     /// e = x − x*, rad.
     pub e: f64,
@@ -198,6 +221,22 @@ pub struct AxisInput {
     pub x: f64,
     /// Measured elevation ε (regressors need cos ε), rad.
     pub elevation: f64,
+    /// cos ε of `elevation` ([`Observation::cos_elevation`]: taken once per tick).
+    pub cos_elevation: f64,
+}
+
+impl Default for AxisInput {
+    /// Zero error at zero angles (cos ε = 1).
+    fn default() -> Self {
+        Self {
+            e: 0.0,
+            de: 0.0,
+            reference: RefPoint::default(),
+            x: 0.0,
+            elevation: 0.0,
+            cos_elevation: 1.0,
+        }
+    }
 }
 
 /// A single-axis control law producing one of v1, v2 or u2 (eq. 19).

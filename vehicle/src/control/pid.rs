@@ -232,11 +232,7 @@ pub(crate) mod test_loop {
         for k in 0..ticks {
             let t = k as f64 * DT;
             let reference = refgen.output();
-            let obs = Observation {
-                t,
-                angles: [x[0], x[1], x[2]],
-                rates: [x[3], x[4], x[5]],
-            };
+            let obs = Observation::new(t, [x[0], x[1], x[2]], [x[3], x[4], x[5]]);
             let out = ctrl.update(&obs, &reference, DT);
             faults += usize::from(out.fault.is_some());
             let u = Inputs {
