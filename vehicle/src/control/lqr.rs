@@ -143,7 +143,66 @@ impl LqrConfig {
 
     /// The feedback gain for control period `dt`: K = (R + BᵀPB)⁻¹ BᵀPA with P the
     /// stabilising solution of the discrete Riccati equation of [`discrete_model`].
+    ///
+    /// The last design is kept per thread, keyed by the bits of everything it depends on
+    /// (the model, Q, R and `dt`): validating a configuration and building its controller
+    /// both ask for it, and a Monte Carlo study builds the same controller for every draw,
+    /// so the equation is solved once per thread and configuration instead of twice per run
+    /// (about 280,000 instructions each). The same bits in give the same bits out.
     pub fn gain(&self, dt: f64) -> Result<Gain, String> {
+        thread_local! {
+            static LAST: std::cell::RefCell<Option<(DesignKey, Result<Gain, String>)>> =
+                const { std::cell::RefCell::new(None) };
+        }
+        let key = self.design_key(dt);
+        if let Some(hit) = LAST.with_borrow(|last| {
+            last.as_ref()
+                .filter(|(k, _)| *k == key)
+                .map(|(_, g)| g.clone())
+        }) {
+            return hit;
+        }
+        let gain = self.solve_gain(dt);
+        LAST.set(Some((key, gain.clone())));
+        gain
+    }
+
+    /// The bits of everything [`LqrConfig::gain`] depends on (destructured in full, so a new
+    /// model parameter cannot be left out of the key).
+    fn design_key(&self, dt: f64) -> DesignKey {
+        let HeliParams {
+            m_h,
+            m_w,
+            l_a,
+            l_w,
+            l_h,
+            g,
+            j_elevation,
+            j_pitch,
+            j_travel,
+        } = self.model;
+        let mut key = [0; KEY_LEN];
+        let rest = [
+            dt,
+            m_h,
+            m_w,
+            l_a,
+            l_w,
+            l_h,
+            g,
+            j_elevation,
+            j_pitch,
+            j_travel,
+        ];
+        let values = self.q.iter().chain(&self.r).chain(&rest);
+        for (k, v) in key.iter_mut().zip(values) {
+            *k = v.to_bits();
+        }
+        key
+    }
+
+    /// [`LqrConfig::gain`], solved.
+    fn solve_gain(&self, dt: f64) -> Result<Gain, String> {
         let (a, b) = discrete_model(&self.model, dt);
         let q = Mat::from_diagonal(&SVector::from(self.q));
         let r = SMatrix::<f64, M, M>::from_diagonal(&SVector::from(self.r));
@@ -176,6 +235,12 @@ impl LqrConfig {
 }
 
 axes!(tunable LqrConfig => LqrConfig::SPEC);
+
+/// Length of a [`DesignKey`]: Q, R, the period and the nine model parameters.
+const KEY_LEN: usize = N + M + 1 + 9;
+
+/// The bits of what an LQR design depends on ([`LqrConfig::gain`]'s cache key).
+type DesignKey = [u64; KEY_LEN];
 
 /// The linearisation of eqs (1a)–(1c) about hover (ε = 0, θ = 0, u1 = −G/L_a), continuous
 /// time, states [ε, θ, ψ, ε̇, θ̇, ψ̇] and inputs [Δu1, u2]:
@@ -580,6 +645,36 @@ mod tests {
         let out = ctrl.update(&Observation::default(), &Reference::default(), 0.01);
         assert_eq!(out.fault, Some(Fault::NonFinite));
         assert!(LqrConfig::default().validate().is_ok());
+    }
+
+    /// The design kept per thread is the one solved, bit for bit, and follows whatever it
+    /// depends on (Q, R, the model, the period).
+    #[test]
+    fn the_kept_design_is_the_solved_one_and_follows_the_configuration() {
+        let bits = |k: &Gain| k.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let a = LqrConfig::default();
+        let mut q = a.clone();
+        q.q[0] *= 2.0;
+        let mut r = a.clone();
+        r.r[1] *= 2.0;
+        let mut model = a.clone();
+        model.model.j_travel *= 1.1;
+        for (cfg, dt) in [
+            (&a, 0.01),
+            (&q, 0.01),
+            (&r, 0.01),
+            (&model, 0.01),
+            (&a, 0.005),
+        ] {
+            let solved = cfg.solve_gain(dt).unwrap();
+            assert_eq!(bits(&cfg.gain(dt).unwrap()), bits(&solved));
+            assert_eq!(bits(&cfg.gain(dt).unwrap()), bits(&solved), "kept");
+        }
+        let k = |cfg: &LqrConfig, dt| bits(&cfg.gain(dt).unwrap());
+        assert_ne!(k(&a, 0.01), k(&q, 0.01));
+        assert_ne!(k(&a, 0.01), k(&r, 0.01));
+        assert_ne!(k(&a, 0.01), k(&model, 0.01));
+        assert_ne!(k(&a, 0.01), k(&a, 0.005));
     }
 
     #[test]
