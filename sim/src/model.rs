@@ -117,13 +117,6 @@ fn rotate((sin_a, cos_a): (f64, f64), (sd, cd): (f64, f64)) -> (f64, f64) {
     (sin_a * cd + cos_a * sd, cos_a * cd - sin_a * sd)
 }
 
-/// sin and cos of `to`, given those of a nearby angle `from`: [`small_shift`] by
-/// δ = to − from, else libm on `to`.
-#[inline(always)]
-fn moved_sin_cos(from: f64, sc: (f64, f64), to: f64) -> (f64, f64) {
-    small_shift(sc, to - from).map_or_else(|| to.sin_cos(), |s| s.0)
-}
-
 /// The model with its constant coefficients folded once, so the integrator's stages do no
 /// divisions: ε̈ = a_g cos ε + a_ε cos θ u1, θ̈ = a_θ u2, ψ̈ = a_ψ cos ε sin θ u1 (eqs 1a–1c
 /// divided by the inertias; a_g = G/J_ε, a_ε = L_a/J_ε, a_θ = L_h/J_θ, a_ψ = L_a/J_ψ).
@@ -169,7 +162,8 @@ impl Model {
     }
 
     /// ε̈ and ψ̈ (eqs 1a, 1b) given the trigonometry of ε and θ and the step's thrust terms
-    /// (a_ε u1, a_ψ u1).
+    /// (a_ε u1, a_ψ u1). cos ε is added last in ε̈: in the integrator it is the late operand
+    /// (the end of the step's dependency chain), a_ε u1 cos θ + d_ε is ready before it.
     #[inline(always)]
     fn accelerations(
         &self,
@@ -179,28 +173,9 @@ impl Model {
         (sin_theta, cos_theta): (f64, f64),
     ) -> (f64, f64) {
         (
-            self.gravity * cos_eps + lift * cos_theta + d[ELEVATION],
+            (lift * cos_theta + d[ELEVATION]) + self.gravity * cos_eps,
             drive * cos_eps * sin_theta + d[TRAVEL],
         )
-    }
-
-    /// The RK4 stage at x + s·k of the previous stage k (elevation rate `r_eps`,
-    /// accelerations ε̈, ψ̈ `a_prev`) given the sine and cosine of its pitch `sct`: its rates
-    /// ε̇, ψ̇ (x' + s·a_prev) and accelerations ε̈, ψ̈ at ε + s·r_eps (θ̇ and θ̈ are the
-    /// step's own, see [`Model::rk4_step_trig`]; ψ enters no equation).
-    #[inline(always)]
-    fn stage(
-        &self,
-        x: &Start,
-        d: &[f64; 3],
-        s: f64,
-        r_eps: f64,
-        (ae_prev, ap_prev): (f64, f64),
-        sct: (f64, f64),
-    ) -> ((f64, f64), (f64, f64)) {
-        let cos_eps = stage_sin_cos(x.se, x.eps, s * r_eps).1;
-        let r = (x.rates.0 + s * ae_prev, x.rates.1 + s * ap_prev);
-        (r, self.accelerations(x.thrust, d, cos_eps, sct))
     }
 
     /// One classical fourth-order Runge–Kutta step of length `h` seconds of eqs (1a)–(1c).
@@ -221,8 +196,12 @@ impl Model {
     /// start's by the angle-sum formulas with a Taylor series for the small increment
     /// (`small_shift`), accurate to rounding: no libm call at all for increments below
     /// [`SMALL_ANGLE`]; what a stage uses only itself (not carried) by a shorter series
-    /// below [`STAGE_ANGLE`] (`stage_sin_cos`). Results differ from the textbook step with libm on every stage in the
-    /// last bits only (property-tested).
+    /// below [`STAGE_ANGLE`] (`stage_sin_cos`; a stage's cos ε by `ShiftFrom::stage_cos`).
+    /// The elevation chain is written for a short dependency chain (see the body): each
+    /// stage's ε increment as h/2 ε̇ + h²/4 a₁ (h ε̇ + h²/2 a₂) rather than h/2 · (ε̇ + h/2 a₁),
+    /// cos ε added last in ε̈, a₃ last in ε's increment, and the carried trigonometry moved by
+    /// that increment itself. Results differ from the textbook step with libm on every stage
+    /// in the last bits only (property-tested).
     #[inline(always)]
     pub fn rk4_step_trig(&self, x: &State, trig: &Trig, u: &Inputs, h: f64) -> (State, Trig) {
         let (eps, theta) = (x[ELEVATION], x[PITCH]);
@@ -231,12 +210,7 @@ impl Model {
         let d = &u.accel_disturbance;
         let a_theta = self.pitch * (u.front - u.back) + d[PITCH];
         let (se, st) = (trig.elevation, trig.pitch);
-        let start = Start {
-            eps,
-            se,
-            rates: (x_de, x_dp),
-            thrust: (self.elevation * u1, self.travel * u1),
-        };
+        let thrust = (self.elevation * u1, self.travel * u1);
         let h2 = h / 2.0;
         // The pitch of each stage: θ + h/2 θ̇, then twice θ + δ₃ with δ₃ = h/2 (θ̇ + h/2 a_θ).
         let theta_rate = x_dt + h2 * a_theta;
@@ -246,36 +220,92 @@ impl Model {
             Some((st3, (sd, cd))) => (st3, rotate(st, (2.0 * sd * cd, 1.0 - 2.0 * sd * sd))),
             None => ((theta + d3).sin_cos(), (theta + 2.0 * d3).sin_cos()),
         };
+        // The elevation chain (ε̈ needs cos ε of each stage's ε, which needs the previous
+        // stage's ε̇, which needs its ε̈) bounds the step's time, not its instruction count:
+        // each stage's ε increment is formed from the start's ε̇ plus the latest
+        // acceleration times a constant (h/2 (ε̇ + h/2 a₁) = h/2 ε̇ + h²/4 a₁), so the
+        // acceleration is one multiply-add away from the next cosine instead of three
+        // operations, and the cosines take the Taylor terms times the start's sine and cosine
+        // folded once per step (`ShiftFrom`).
+        let from = ShiftFrom::new(se);
         // Stage 1 at x.
-        let a1 = self.accelerations(start.thrust, d, se.1, st);
-        let (r2, a2) = self.stage(&start, d, h2, x_de, a1, st2);
-        let (r3, a3) = self.stage(&start, d, h2, r2.0, a2, st3);
-        let (r4, a4) = self.stage(&start, d, h, r3.0, a3, st4);
+        let a1 = self.accelerations(thrust, d, se.1, st);
+        let de2 = h2 * x_de;
+        let a2 = self.accelerations(thrust, d, from.stage_cos(eps, de2), st2);
+        let a3 = self.accelerations(thrust, d, from.stage_cos(eps, de2 + h2 * h2 * a1.0), st3);
+        let a4 = self.accelerations(
+            thrust,
+            d,
+            from.stage_cos(eps, h * x_de + h * h2 * a2.0),
+            st4,
+        );
+        // The stages' rates: ε̇ and ψ̇ plus h/2 a₁, h/2 a₂, h a₃.
+        let (r2, r3) = (
+            (x_de + h2 * a1.0, x_dp + h2 * a1.1),
+            (x_de + h2 * a2.0, x_dp + h2 * a2.1),
+        );
+        let r4p = x_dp + h * a3.1;
         let h6 = h / 6.0;
+        // h/6 (ε̇ + 2 r₂ + 2 r₃ + r₄) with r₄ = ε̇ + h a₃: a₃ enters last.
+        let de = h / 3.0 * (x_de + r2.0 + r3.0) + h * h6 * a3.0;
         let next = [
-            eps + h6 * (x_de + 2.0 * r2.0 + 2.0 * r3.0 + r4.0),
+            eps + de,
             theta + 2.0 * d3,
-            x[TRAVEL] + h6 * (x_dp + 2.0 * r2.1 + 2.0 * r3.1 + r4.1),
+            x[TRAVEL] + h6 * (x_dp + 2.0 * r2.1 + 2.0 * r3.1 + r4p),
             x_de + h6 * (a1.0 + 2.0 * a2.0 + 2.0 * a3.0 + a4.0),
             x_dt + h * a_theta,
             x_dp + h6 * (a1.1 + 2.0 * a2.1 + 2.0 * a3.1 + a4.1),
         ];
         let trig = Trig {
-            elevation: moved_sin_cos(eps, se, next[ELEVATION]),
+            elevation: from.carried(de, next[ELEVATION]),
             pitch: st4,
         };
         (next, trig)
     }
 }
 
-/// What every stage of one RK4 step needs of its start.
-struct Start {
-    eps: f64,
-    se: (f64, f64),
-    /// ε̇, ψ̇.
-    rates: (f64, f64),
-    /// a_ε u1, a_ψ u1.
-    thrust: (f64, f64),
+/// The sine and cosine of an RK4 step's start elevation a, with −cos a / 2 and −sin a / 6
+/// (the δ² and δ³ coefficients of cos(a + δ) = cos a − sin a δ − cos a δ²/2 + sin a δ³/6 + …)
+/// folded once per step: each stage's cos ε is then a short polynomial in its δ, the start's
+/// cosine added last.
+struct ShiftFrom {
+    sin: f64,
+    cos: f64,
+    /// −cos a / 2.
+    cos_half: f64,
+    /// −sin a / 6.
+    sin_sixth: f64,
+}
+
+impl ShiftFrom {
+    #[inline(always)]
+    fn new((sin, cos): (f64, f64)) -> Self {
+        Self {
+            sin,
+            cos,
+            cos_half: -0.5 * cos,
+            sin_sixth: -1.0 / 6.0 * sin,
+        }
+    }
+
+    /// cos(a + δ) for an RK4 stage (see [`STAGE_ANGLE`]): to δ³ below it, else as
+    /// [`stage_sin_cos`].
+    #[inline(always)]
+    fn stage_cos(&self, a: f64, d: f64) -> f64 {
+        if d.abs() <= STAGE_ANGLE {
+            (self.cos - self.sin * d) + d * d * (self.cos_half - self.sin_sixth * d)
+        } else {
+            stage_sin_cos((self.sin, self.cos), a, d).1
+        }
+    }
+
+    /// sin and cos of a + δ carried to the next step, `to` = a + δ as rounded:
+    /// [`small_shift`] by δ (the step's own increment, not `to` − a: one subtraction less on
+    /// the chain), else libm on `to`.
+    #[inline(always)]
+    fn carried(&self, d: f64, to: f64) -> (f64, f64) {
+        small_shift((self.sin, self.cos), d).map_or_else(|| to.sin_cos(), |s| s.0)
+    }
 }
 
 /// (sin, cos) of ε and θ of a state: what [`Model::rk4_step_trig`] starts from.
@@ -396,6 +426,24 @@ mod tests {
     }
 
     proptest! {
+        /// A stage's cos ε from the start's sine and cosine (the δ² and δ³ terms folded with
+        /// them) equals libm's cos(a + δ) within 4·10⁻¹⁴ + 2 ulp below [`STAGE_ANGLE`] (the
+        /// series' dropped δ⁴/24) and to rounding beyond it (the longer series, libm), and
+        /// the carried sine and cosine to rounding (2 ulp) below [`SMALL_ANGLE`].
+        #[test]
+        fn shifted_trigonometry_equals_libm(
+            a in -1.6f64..1.6,
+            d in prop_oneof![-STAGE_ANGLE..STAGE_ANGLE, -TINY_ANGLE..TINY_ANGLE, -SMALL_ANGLE..SMALL_ANGLE, -0.2f64..0.2],
+        ) {
+            let from = ShiftFrom::new(a.sin_cos());
+            let exact = (a + d).sin_cos();
+            let tol = if d.abs() <= STAGE_ANGLE { 4e-14 } else { 0.0 } + 4.0 * f64::EPSILON;
+            prop_assert!((from.stage_cos(a, d) - exact.1).abs() <= tol, "stage cos {} {}", a, d);
+            let (s, c) = from.carried(d, a + d);
+            prop_assert!((s - exact.0).abs() <= 4.0 * f64::EPSILON, "sin {} {}", a, d);
+            prop_assert!((c - exact.1).abs() <= 4.0 * f64::EPSILON, "cos {} {}", a, d);
+        }
+
         /// The longest chain the simulator carries the trigonometry over at its default rates
         /// (re-anchored at the start of the first step after [`crate::simulator::REANCHOR_SUBSTEPS`]
         /// carried sub-steps, so up to 63 + 10 = 73 steps of 1 ms at 100 Hz control, each from
