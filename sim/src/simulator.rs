@@ -195,12 +195,25 @@ impl Simulator {
             .disturbances
             .iter()
             .any(|s| !s.applied && matches!(s.d.kind, DisturbanceKind::Displacement { .. }));
+        // The state in a local over the sub-steps (written back after the loop and around the
+        // rare displacement).
+        let mut x = self.state;
+        let stops = self.stops;
+        // The sub-step's index as a float (exact: n ≤ MAX_SUBSTEPS < 2⁵³), counted rather than
+        // converted from the integer each sub-step (a u64 to f64 conversion is five
+        // instructions without AVX-512).
+        let mut fi = 0.0;
         for i in 0..n {
             // Start time of this sub-step, computed from t0 so rounding does not accumulate.
-            let tk = t0 + i as f64 * h;
-            if pending && self.apply_displacements(tk) {
-                trig = Trig::of(&self.state);
-                fresh_from = Some(i);
+            let tk = t0 + fi * h;
+            fi += 1.0;
+            if pending {
+                self.state = x;
+                if self.apply_displacements(tk) {
+                    trig = Trig::of(&self.state);
+                    fresh_from = Some(i);
+                }
+                x = self.state;
             }
             if tk >= accel_until {
                 accel = self.disturbance_accel(tk);
@@ -212,12 +225,13 @@ impl Simulator {
                 back,
                 accel_disturbance: accel,
             };
-            (self.state, trig) = self.model.rk4_step_trig(&self.state, &trig, &u, h);
-            if self.enforce_stops() {
-                trig = Trig::of(&self.state);
+            (x, trig) = self.model.rk4_step_trig(&x, &trig, &u, h);
+            if stops.is_some_and(|s| clamp_stops(&mut x, &s)) {
+                trig = Trig::of(&x);
                 fresh_from = Some(i + 1);
             }
         }
+        self.state = x;
         let carried = match fresh_from {
             Some(i) => n - i,
             None => u64::from(carried) + n,
@@ -437,15 +451,15 @@ impl Simulator {
     /// Inelastic stops: clamp the angle and zero the rate into the stop; whether an angle
     /// was clamped.
     fn enforce_stops(&mut self) -> bool {
-        match self.stops {
-            Some(s) => {
-                let e = clamp_axis(&mut self.state, ELEVATION, s.elevation_min, s.elevation_max);
-                let p = clamp_axis(&mut self.state, PITCH, s.pitch_min, s.pitch_max);
-                e || p
-            }
-            None => false,
-        }
+        self.stops.is_some_and(|s| clamp_stops(&mut self.state, &s))
     }
+}
+
+/// Clamp `x` into the stops `s` ([`Simulator::enforce_stops`]); whether an angle was clamped.
+fn clamp_stops(x: &mut State, s: &Stops) -> bool {
+    let e = clamp_axis(x, ELEVATION, s.elevation_min, s.elevation_max);
+    let p = clamp_axis(x, PITCH, s.pitch_min, s.pitch_max);
+    e || p
 }
 
 /// Clamp axis `i` into [lo, hi], zeroing its rate into the stop; whether it was clamped.
