@@ -241,12 +241,28 @@ impl SparseRegressor {
     /// non-zero: at most four, ascending. Every other entry is written as zero. `None` (and
     /// `out` untouched) for a NaN input.
     pub fn regressor_active(&self, e: f64, de: f64, out: &mut [f64]) -> Option<Active> {
+        self.regressor_over(e, de, out, None)
+    }
+
+    /// [`SparseRegressor::regressor_active`] into an `out` whose only non-zero entries are
+    /// those of `support` (the previous call's active set, when the caller knows it): only
+    /// those are zeroed, not every entry. `None`: every entry is zeroed.
+    pub fn regressor_over(
+        &self,
+        e: f64,
+        de: f64,
+        out: &mut [f64],
+        support: Option<&Active>,
+    ) -> Option<Active> {
         let ((ke, ge), (kr, gr)) = (self.error.bracket(e)?, self.rate.bracket(de)?);
         let su = (ge[0].1 + ge[1].1) * (gr[0].1 + gr[1].1);
         let sl = (ge[0].0 + ge[1].0) * (gr[0].0 + gr[1].0);
         let iu = 0.5 / su;
         let il = if sl > 0.0 { 0.5 / sl } else { 0.0 };
-        out.iter_mut().for_each(|o| *o = 0.0);
+        match support {
+            Some(previous) => previous.indices().iter().for_each(|&k| out[k] = 0.0),
+            None => out.iter_mut().for_each(|o| *o = 0.0),
+        }
         let mut active = Active::default();
         for (a, &(el, eu)) in ge.iter().enumerate() {
             for (b, &(rl, ru)) in gr.iter().enumerate() {
@@ -454,6 +470,27 @@ mod tests {
             s.regressor_dense(e, de, &mut dense);
             for k in 0..rules.outputs() {
                 prop_assert!((sparse[k] - dense[k]).abs() <= 1e-12, "{}: {} vs {}", k, sparse[k], dense[k]);
+            }
+        }
+
+        /// Zeroing only the previous call's active entries leaves the same regressor, bit for
+        /// bit, as zeroing every entry, over any sequence of inputs.
+        #[test]
+        fn regressor_over_its_support_equals_a_fresh_one(
+            inputs in proptest::collection::vec((-0.05f64..0.05, -5.0f64..5.0), 1..50),
+            fou in 0.0f64..0.99, full in any::<bool>(),
+        ) {
+            let rules = if full { RuleTable::Full } else { RuleTable::Diagonal };
+            let s = SparseRegressor::new(&system(fou, rules));
+            let mut kept = vec![0.0; rules.outputs()];
+            let mut support = None;
+            for (e, de) in inputs {
+                let mut fresh = vec![f64::NAN; rules.outputs()];
+                let want = s.regressor_active(e, de, &mut fresh);
+                support = s.regressor_over(e, de, &mut kept, support.as_ref());
+                prop_assert_eq!(want, support);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                prop_assert_eq!(bits(&kept), bits(&fresh));
             }
         }
 

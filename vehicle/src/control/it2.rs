@@ -368,6 +368,9 @@ pub struct It2Law {
     /// saturation freeze): every other weight was left as it was.
     previous: Moved,
     phi: Vec<f64>,
+    /// The entries of `phi`'s fuzzy part that can be non-zero (the last sparse regressor's
+    /// active set), so the next one zeroes only those; `None`: any may be.
+    phi_support: Option<Active>,
 }
 
 /// Weights one adaptation step moved: index and value before the step, ascending by index.
@@ -416,6 +419,7 @@ impl It2Law {
             weights: vec![0.0; n],
             previous: Moved::default(),
             phi: vec![0.0; n],
+            phi_support: None,
         })
     }
 
@@ -480,13 +484,17 @@ impl AxisLaw for It2Law {
             // Leave the weights untouched; the autopilot substitutes its safe output.
             return f64::NAN;
         }
-        let active = self
-            .sparse
-            .regressor_active(input.e, input.de, &mut self.phi[..self.rules]);
+        let active = self.sparse.regressor_over(
+            input.e,
+            input.de,
+            &mut self.phi[..self.rules],
+            self.phi_support.as_ref(),
+        );
         if active.is_none() {
             self.fuzzy
                 .regressor_dense(input.e, input.de, &mut self.phi[..self.rules]);
         }
+        self.phi_support = active;
         if let Some(g) = self.gravity {
             self.phi[self.rules] = g.phi(input.cos_elevation);
         }
