@@ -186,11 +186,54 @@ impl Triangle {
     }
 }
 
-/// The five sets of an [`InputSets`] with every foot computed once: (lower, upper) MF.
+/// A [`Triangle`] graded with its slopes' reciprocals, computed once: (x − a) · 1/(b − a)
+/// instead of (x − a) / (b − a), a multiplication for a division (equal to [`Triangle::grade`]
+/// to rounding: property-tested through the sparse regressor against the dense one).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FastTriangle {
+    a: f64,
+    b: f64,
+    c: f64,
+    /// 1 / (b − a).
+    rise_inv: f64,
+    /// 1 / (c − b).
+    fall_inv: f64,
+}
+
+impl FastTriangle {
+    fn new(t: &Triangle) -> Self {
+        Self {
+            a: t.a,
+            b: t.b,
+            c: t.c,
+            rise_inv: 1.0 / t.rise,
+            fall_inv: 1.0 / t.fall,
+        }
+    }
+
+    /// The grade of `x` (as [`Triangle::grade`]).
+    #[inline]
+    fn grade(&self, x: f64) -> f64 {
+        if x <= self.b {
+            if self.a.is_infinite() {
+                1.0
+            } else {
+                ((x - self.a) * self.rise_inv).clamp(0.0, 1.0)
+            }
+        } else if self.c.is_infinite() {
+            1.0
+        } else {
+            ((self.c - x) * self.fall_inv).clamp(0.0, 1.0)
+        }
+    }
+}
+
+/// The five sets of an [`InputSets`] with every foot and slope computed once: (lower, upper)
+/// MF.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Shapes {
     inner: [f64; SETS - 2],
-    sets: [(Triangle, Triangle); SETS],
+    sets: [(FastTriangle, FastTriangle); SETS],
 }
 
 impl Shapes {
@@ -198,7 +241,10 @@ impl Shapes {
         let c = &s.centres;
         Self {
             inner: [c[1], c[2], c[3]],
-            sets: std::array::from_fn(|i| s.shapes(i)),
+            sets: std::array::from_fn(|i| {
+                let (lower, upper) = s.shapes(i);
+                (FastTriangle::new(&lower), FastTriangle::new(&upper))
+            }),
         }
     }
 
@@ -213,7 +259,7 @@ impl Shapes {
             return None;
         }
         let k = self.inner.iter().filter(|&&c| c <= x).count();
-        let g = |(l, u): &(Triangle, Triangle)| (l.grade(x), u.grade(x));
+        let g = |(l, u): &(FastTriangle, FastTriangle)| (l.grade(x), u.grade(x));
         Some((k, [g(&self.sets[k]), g(&self.sets[k + 1])]))
     }
 }
