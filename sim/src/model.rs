@@ -191,7 +191,7 @@ impl Model {
     /// rates the start's plus s·(previous stage's accelerations). θ̈ = a_θ is constant over
     /// the step (u2 is held), so θ is a parabola: stages 2 and 3 have rate θ̇ + h/2 a_θ, the
     /// stage-4 pitch is θ + 2δ₃ (δ₃ = h/2 (θ̇ + h/2 a_θ), stage 3's increment, so its sine and
-    /// cosine come from δ₃'s by the double-angle formulas), and the step ends exactly there:
+    /// cosine are stage 3's rotated by δ₃ again), and the step ends exactly there:
     /// θ₊ = θ + 2δ₃, θ̇₊ = θ̇ + h a_θ. Each stage's and the end's sine and cosine come from the
     /// start's by the angle-sum formulas with a Taylor series for the small increment
     /// (`small_shift`), accurate to rounding: no libm call at all for increments below
@@ -212,12 +212,13 @@ impl Model {
         let (se, st) = (trig.elevation, trig.pitch);
         let thrust = (self.elevation * u1, self.travel * u1);
         let h2 = h / 2.0;
-        // The pitch of each stage: θ + h/2 θ̇, then twice θ + δ₃ with δ₃ = h/2 (θ̇ + h/2 a_θ).
+        // The pitch of each stage: θ + h/2 θ̇, then twice θ + δ₃ with δ₃ = h/2 (θ̇ + h/2 a_θ)
+        // (stage 4's and the step's end: stage 3's rotated by δ₃ once more).
         let theta_rate = x_dt + h2 * a_theta;
         let st2 = stage_sin_cos(st, theta, h2 * x_dt);
         let d3 = h2 * theta_rate;
         let (st3, st4) = match small_shift(st, d3) {
-            Some((st3, (sd, cd))) => (st3, rotate(st, (2.0 * sd * cd, 1.0 - 2.0 * sd * sd))),
+            Some((st3, sc)) => (st3, rotate(st3, sc)),
             None => ((theta + d3).sin_cos(), (theta + 2.0 * d3).sin_cos()),
         };
         // The elevation chain (ε̈ needs cos ε of each stage's ε, which needs the previous
