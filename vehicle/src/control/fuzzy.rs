@@ -120,28 +120,37 @@ impl InputSets {
 }
 
 /// The consequents a sparse regressor can make non-zero: at most the 2 × 2 firing rules
-/// (fewer when rules share a consequent), ascending.
+/// (fewer when rules share a consequent), as a set of indices below [`Active::CAPACITY`]
+/// (one bit each: a single register, where an array with a length was built in memory by
+/// stores at a moving index and then copied out, which stalls the load that reads it back).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Active {
-    index: [usize; 4],
-    len: usize,
+    mask: u32,
 }
 
+// Every consequent index of either rule table fits.
+const _: () = assert!(SETS * SETS <= Active::CAPACITY);
+
 impl Active {
-    /// Add consequent `k`; the rules are visited in an order that never decreases the
-    /// index (row-major for [`RuleTable::Full`], by level for [`RuleTable::Diagonal`]), so a
-    /// repeat is the last one added.
+    /// Indices an [`Active`] can hold (the 25 rules of [`RuleTable::Full`] fit).
+    pub const CAPACITY: usize = 32;
+
+    /// Add consequent `k` (< [`Active::CAPACITY`]); a repeat changes nothing.
     fn push(&mut self, k: usize) {
-        debug_assert!(self.len == 0 || self.index[self.len - 1] <= k);
-        if self.len == 0 || self.index[self.len - 1] != k {
-            self.index[self.len] = k;
-            self.len += 1;
-        }
+        debug_assert!(k < Self::CAPACITY);
+        self.mask |= 1 << k;
     }
 
     /// The indices, ascending.
-    pub fn indices(&self) -> &[usize] {
-        &self.index[..self.len]
+    pub fn indices(&self) -> impl Iterator<Item = usize> + use<> {
+        let mut m = self.mask;
+        std::iter::from_fn(move || {
+            (m != 0).then(|| {
+                let k = m.trailing_zeros() as usize;
+                m &= m - 1;
+                k
+            })
+        })
     }
 }
 
@@ -253,7 +262,7 @@ impl Shapes {
     /// the neighbouring centres, so for c_k ≤ x ≤ c_{k+1} all other sets are zero; left of c_0
     /// (right of c_4) the pair is (0, 1) ((3, 4)), the inner one then being zero. `None` for
     /// NaN.
-    #[inline]
+    #[inline(always)]
     fn bracket(&self, x: f64) -> Option<(usize, [(f64, f64); 2])> {
         if x.is_nan() {
             return None;
@@ -293,6 +302,7 @@ impl SparseRegressor {
     /// [`SparseRegressor::regressor_active`] into an `out` whose only non-zero entries are
     /// those of `support` (the previous call's active set, when the caller knows it): only
     /// those are zeroed, not every entry. `None`: every entry is zeroed.
+    #[inline(always)]
     pub fn regressor_over(
         &self,
         e: f64,
@@ -306,7 +316,7 @@ impl SparseRegressor {
         let iu = 0.5 / su;
         let il = if sl > 0.0 { 0.5 / sl } else { 0.0 };
         match support {
-            Some(previous) => previous.indices().iter().for_each(|&k| out[k] = 0.0),
+            Some(previous) => previous.indices().for_each(|k| out[k] = 0.0),
             None => out.iter_mut().for_each(|o| *o = 0.0),
         }
         let mut active = Active::default();

@@ -442,7 +442,7 @@ impl It2Law {
         let moved = &mut self.previous;
         moved.all = false;
         moved.len = 0;
-        for &k in active.indices() {
+        for k in active.indices() {
             moved.sparse[moved.len].0 = k;
             moved.len += 1;
         }
