@@ -273,21 +273,29 @@ impl FlightLimits {
         rotor_lag: f64,
         hover: f64,
     ) -> Self {
-        Self::derive_with(model, ap, rotor_lag, hover, f64::acos, |t| {
-            (t.tan(), t.cos())
-        })
+        Self::derive_with(
+            &Gains::of(model),
+            ap,
+            rotor_lag,
+            hover,
+            f64::acos,
+            |t| (t.tan(), t.cos()),
+            |tilt, u2_max| swing(model, tilt, u2_max),
+        )
     }
 
     /// [`FlightLimits::derive_at`] with the rotors' tilt limit acos(v1_h / u1_max) from
     /// `rotor_tilt` (any value ≥ the pitch limit where the pitch limit is the smaller) and
-    /// (tan, cos) of the tilt from `tan_cos` ([`HoverLimits`] remembers them).
+    /// (tan, cos) of the tilt from `tan_cos` and the pitch swing time from `swing_of` (tilt,
+    /// u2_max) ([`HoverLimits`] remembers them), the model's gains from `gains`.
     fn derive_with(
-        model: &heli_sim::HeliParams,
+        gains: &Gains,
         ap: &super::autopilot::AutopilotConfig,
         rotor_lag: f64,
         hover: f64,
         rotor_tilt: impl FnOnce(f64) -> f64,
         tan_cos: impl FnOnce(f64) -> (f64, f64),
+        swing_of: impl FnOnce(f64, f64) -> f64,
     ) -> Self {
         let v1_h = hover.max(ap.v1_min);
         let u1_max = 2.0 * ap.rotor_max * 0.9;
@@ -300,15 +308,15 @@ impl FlightLimits {
         };
         let tilt = FLIGHT_MARGIN * ap.pitch_limit.min(tilt_rotors);
         let (tan_tilt, cos_tilt) = tan_cos(tilt);
-        let travel_acc = model.l_a / model.j_travel * (v1_h * tan_tilt).min(ap.signal_limit);
+        let travel_acc = gains.travel * (v1_h * tan_tilt).min(ap.signal_limit);
         let up = ap.signal_limit.min(u1_max * cos_tilt) - v1_h;
         let down = 0.8 * v1_h;
-        let elevation_acc = FLIGHT_MARGIN * model.l_a / model.j_elevation * up.min(down).max(0.0);
+        let elevation_acc = gains.elevation * up.min(down).max(0.0);
         let u2_max = ap
             .signal_limit
             .min(2.0 * (ap.rotor_max - v1_h / 2.0))
             .max(1e-3);
-        let swing = 2.0 * (tilt * model.j_pitch / (model.l_h * u2_max)).sqrt();
+        let swing = swing_of(tilt, u2_max);
         Self {
             elevation_acc,
             elevation_jerk: elevation_acc / (4.0 * rotor_lag + 0.1),
@@ -318,9 +326,35 @@ impl FlightLimits {
     }
 }
 
+/// The model's quotients [`FlightLimits::derive_with`] uses (the same operations on the same
+/// operands whenever they are computed, so [`HoverLimits`] computes them once).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Gains {
+    /// L_a / J_ψ.
+    travel: f64,
+    /// margin · L_a / J_ε.
+    elevation: f64,
+}
+
+impl Gains {
+    fn of(model: &heli_sim::HeliParams) -> Self {
+        Self {
+            travel: model.l_a / model.j_travel,
+            elevation: FLIGHT_MARGIN * model.l_a / model.j_elevation,
+        }
+    }
+}
+
+/// The time for the pitch to swing to `tilt` and stop at the differential `u2_max`
+/// (bang-bang), twice: 2 √(tilt J_θ / (L_h u2_max)) (see [`FlightLimits::derive`]).
+fn swing(model: &heli_sim::HeliParams, tilt: f64, u2_max: f64) -> f64 {
+    2.0 * (tilt * model.j_pitch / (model.l_h * u2_max)).sqrt()
+}
+
 /// [`FlightLimits::derive_at`] of one model, autopilot and rotor lag for a hover thrust that
 /// moves every period (the pilot's in-flight scaling): the same limits bit for bit, without
-/// the three libm calls per period while the pitch limit, not the rotors, bounds the tilt.
+/// the three libm calls per period while the pitch limit, not the rotors, bounds the tilt, and
+/// with the model's quotients and the pitch swing time (a division and a square root) kept.
 /// acos(x) is skipped where it surely exceeds the pitch limit (x at least 10⁻⁹ below
 /// cos(pitch limit): acos falls faster than 1 per unit there, far more than its rounding), and
 /// the tilt's tangent and cosine are kept for the last tilt.
@@ -333,6 +367,10 @@ pub struct HoverLimits {
     acos_beyond: f64,
     /// The last tilt's bits with its (tan, cos).
     tilt: (u64, (f64, f64)),
+    /// [`FlightLimits::derive_with`]'s model quotients.
+    gains: Gains,
+    /// The last (tilt, u2_max)'s bits with its pitch swing time.
+    swing: ((u64, u64), f64),
 }
 
 impl HoverLimits {
@@ -354,15 +392,19 @@ impl HoverLimits {
             rotor_lag,
             acos_beyond,
             tilt: (f64::NAN.to_bits(), (f64::NAN, f64::NAN)),
+            gains: Gains::of(model),
+            swing: ((f64::NAN.to_bits(), f64::NAN.to_bits()), f64::NAN),
         }
     }
 
     /// [`FlightLimits::derive_at`] for the hover thrust `hover`, N.
     pub fn at(&mut self, hover: f64) -> FlightLimits {
         let beyond = self.acos_beyond;
+        let model = &self.model;
         let last = &mut self.tilt;
+        let last_swing = &mut self.swing;
         FlightLimits::derive_with(
-            &self.model,
+            &self.gains,
             &self.ap,
             self.rotor_lag,
             hover,
@@ -372,6 +414,13 @@ impl HoverLimits {
                     *last = (t.to_bits(), (t.tan(), t.cos()));
                 }
                 last.1
+            },
+            |tilt, u2_max| {
+                let key = (tilt.to_bits(), u2_max.to_bits());
+                if key != last_swing.0 {
+                    *last_swing = (key, swing(model, tilt, u2_max));
+                }
+                last_swing.1
             },
         )
     }
