@@ -28,6 +28,13 @@ pub struct AutopilotConfig {
     pub pitch_limit: f64,
     /// Natural frequency of the critically damped θ* command filter, rad/s.
     pub pitch_filter_omega: f64,
+    /// Time constant of the "slow collective", the low-pass of v̄1 that eq. (6) divides by, s
+    /// (0: v̄1 itself, the paper's eq. 6). With a light plant v̄1 swings by more than the
+    /// hover thrust in a transient, and θ* = atan(v2 / (v̄1 cos ε)) swings with it faster
+    /// than the pitch loop can follow; dividing by a slow v̄1 keeps θ* off that loop, and
+    /// eq. (5) still realises the vertical force v̄1 exactly (the horizontal one becomes
+    /// v2 · v̄1 / v̂1: a transient gain on travel). docs/control.md §3.
+    pub collective_tau: f64,
     /// Smallest rotor force the autopilot commands, N (−∞ when unlimited). The plant's, never
     /// a gain: not in gains files, set from the profile's rotors.
     #[serde(skip)]
@@ -45,6 +52,7 @@ impl Default for AutopilotConfig {
             v1_min: 0.5,
             pitch_limit: 1.2,
             pitch_filter_omega: 40.0,
+            collective_tau: 0.0,
             rotor_min: f64::NEG_INFINITY,
             rotor_max: f64::INFINITY,
         }
@@ -62,6 +70,7 @@ impl AutopilotConfig {
         gain!(v1_min, "N", Positive, "smallest |v1| in eqs (5)-(6)"),
         gain!(pitch_limit, "rad", Positive, "limit on the pitch command |theta*|").param("PITCH_LIM", 0.01, 1.5),
         gain!(pitch_filter_omega, "rad/s", Positive, "pitch command filter natural frequency").param("PITCH_WN", 1.0, 500.0),
+        gain!(collective_tau, "s", NonNegative, "time constant of the slow collective eq (6) divides by (0 = v1 itself)").param("V1_TAU", 0.0, 10.0),
     ]).checked(|a| {
         // The row's rule says > 0; a pitch command is an angle in (0, π/2) (eq. 6 is an
         // atan, and the flight limits' tan(margin · limit) turns negative beyond π/1.4).
@@ -248,6 +257,11 @@ pub struct Decoupled {
     last_good: (f64, f64),
     /// The sign S of eq. (5) in use (hysteresis, see [`collective_sign`]).
     thrust_sign: f64,
+    /// The slow collective: the low-pass of v̄1 eq. (6) divides by (`collective_tau` > 0;
+    /// `None` until the first tick after a reset).
+    slow_v1: Option<f64>,
+    /// The slow collective's step 1 − e^{−dt/τ} for the bits of the last dt.
+    slow_step: (u64, f64),
 }
 
 impl std::fmt::Debug for Decoupled {
@@ -277,7 +291,29 @@ impl Decoupled {
             pitch_filter: SecondOrderFilter::new(cfg.pitch_filter_omega, 0.0),
             last_good: (0.0, 0.0),
             thrust_sign: 1.0,
+            slow_v1: None,
+            slow_step: (f64::NAN.to_bits(), 0.0),
         }
+    }
+
+    /// The v̄1 that eq. (6) divides by: v̄1 itself without the slow collective, else its
+    /// first-order low-pass (exact for v̄1 held over `dt`), restarted at v̄1 when the thrust
+    /// sign changes, and floored like v̄1 (see [`guarded_collective`]).
+    fn pitch_collective(&mut self, v1_bar: f64, sign: f64, dt: f64) -> f64 {
+        let tau = self.cfg.collective_tau;
+        if tau <= 0.0 {
+            return v1_bar;
+        }
+        if self.slow_step.0 != dt.to_bits() {
+            self.slow_step = (dt.to_bits(), 1.0 - (-dt / tau).exp());
+        }
+        let slow = match self.slow_v1 {
+            Some(s) if s * sign > 0.0 && s.is_finite() => s + self.slow_step.1 * (v1_bar - s),
+            _ => v1_bar,
+        };
+        let slow = guarded_collective(slow, self.cfg.v1_min, sign);
+        self.slow_v1 = Some(slow);
+        slow
     }
 }
 
@@ -311,7 +347,9 @@ impl Controller for Decoupled {
         let sign = self.thrust_sign;
         // cos ε and θ* once for the tick: the pitch command here and eqs (5)–(6) below.
         let c = obs.cos_elevation.max(self.cfg.cos_min);
-        let theta_free = pitch_at(v1, v2, c, sign, &self.cfg);
+        let v1_bar = guarded_collective(v1, self.cfg.v1_min, sign);
+        let v1_pitch = self.pitch_collective(v1_bar, sign, dt);
+        let theta_free = pitch_at(v1_pitch, v2, c, sign, &self.cfg);
         self.pitch_filter
             .set_target(theta_free.clamp(-self.cfg.pitch_limit, self.cfg.pitch_limit));
         let pitch_ref = self.pitch_filter.step(dt);
@@ -321,7 +359,14 @@ impl Controller for Decoupled {
 
         // Eq. (5) and the rotor limits. Anti-windup: each law is told which limits its
         // output met (signal saturation, the v1 floor, the pitch limit, the rotors).
-        let a = allocate_at([v1, v2, u2], c, theta_free, sign, &self.cfg);
+        // With the slow collective, u1 of eq. (5) keeps the vertical force v̄1 exact at θ*
+        // and the horizontal one becomes v2 · v̄1 / v̂1 (a transient gain on travel).
+        let v2_thrust = if self.cfg.collective_tau > 0.0 {
+            v2 * v1_bar / v1_pitch
+        } else {
+            v2
+        };
+        let a = allocate_at([v1, v2_thrust, u2], c, theta_free, sign, &self.cfg);
         let (front, back) = (a.front, a.back);
         let limits = [
             Limits::of_saturation(raw_v1, lim).union(a.limits[ELEVATION]),
@@ -361,6 +406,7 @@ impl Controller for Decoupled {
         self.travel.reset();
         self.pitch_filter.reset(0.0);
         self.thrust_sign = 1.0;
+        self.slow_v1 = None;
     }
 
     fn handover(&mut self, last: &Output, obs: &Observation, reference: &Reference) {
@@ -377,6 +423,7 @@ impl Controller for Decoupled {
         } else {
             1.0
         };
+        self.slow_v1 = None;
     }
 
     /// Axis by axis in the ε, θ, ψ order of the angles
@@ -498,6 +545,69 @@ mod tests {
         assert!(a.limits[TRAVEL].lower && !a.limits[TRAVEL].upper);
         // The floor on v1 holds a small positive v1 up.
         assert!(allocate([0.1, 0.0, 0.0], 0.0, 1.0, &cfg).limits[ELEVATION].lower);
+    }
+
+    /// An axis law that returns whatever its cell holds.
+    struct Scripted(std::sync::Arc<std::sync::Mutex<f64>>);
+
+    impl AxisLaw for Scripted {
+        fn update(&mut self, _input: &AxisInput, _dt: f64) -> f64 {
+            self.0.lock().map_or(0.0, |v| *v)
+        }
+        fn reset(&mut self) {}
+    }
+
+    fn scripted(cfg: AutopilotConfig) -> (Decoupled, [std::sync::Arc<std::sync::Mutex<f64>>; 3]) {
+        let cells = [(); 3].map(|_| std::sync::Arc::new(std::sync::Mutex::new(0.0)));
+        let law = |i: usize| Box::new(Scripted(cells[i].clone())) as Box<dyn AxisLaw>;
+        let c = Decoupled::new(ControllerKind::Pid, cfg, law(0), law(1), law(2));
+        (c, cells)
+    }
+
+    #[test]
+    fn slow_collective_keeps_the_pitch_command_through_a_collective_drop() {
+        // A light plant's v1 dropping from 2 N to 0.6 N in one tick: eq. (6) on v1 itself
+        // moves θ* from atan(1/2) to atan(1/0.6) at once; on the slow collective it barely
+        // moves, and the vertical force cos θ* u1 is still exactly the requested v1.
+        let set = |cells: &[std::sync::Arc<std::sync::Mutex<f64>>; 3], v1: f64, v2: f64| {
+            for (cell, v) in cells.iter().zip([v1, 0.0, v2]) {
+                if let Ok(mut c) = cell.lock() {
+                    *c = v;
+                }
+            }
+        };
+        let obs = Observation::default();
+        let reference = Reference::default();
+        let dt = 0.01;
+        let mut commands = Vec::new();
+        for tau in [0.0, 0.5] {
+            let cfg = AutopilotConfig {
+                collective_tau: tau,
+                ..AutopilotConfig::default()
+            };
+            let (mut c, cells) = scripted(cfg);
+            set(&cells, 2.0, 1.0);
+            for _ in 0..200 {
+                c.update(&obs, &reference, dt);
+            }
+            set(&cells, 0.6, 1.0);
+            let out = c.update(&obs, &reference, dt);
+            let theta = c.pitch_filter.target();
+            let u1 = out.front + out.back;
+            assert!(
+                (theta.cos() * u1 - 0.6).abs() < 1e-9,
+                "tau {tau}: vertical {}",
+                theta.cos() * u1
+            );
+            commands.push(theta);
+        }
+        assert!(
+            (commands[0] - (1.0f64 / 0.6).atan()).abs() < 1e-9,
+            "{commands:?}"
+        );
+        let slow = (1.0f64 / (2.0 - 1.4 * (1.0 - (-0.01f64 / 0.5).exp()))).atan();
+        assert!((commands[1] - slow).abs() < 1e-9, "{commands:?}");
+        assert!(commands[1] < 0.47, "{commands:?}");
     }
 
     #[test]
