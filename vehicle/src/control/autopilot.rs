@@ -35,6 +35,12 @@ pub struct AutopilotConfig {
     /// eq. (5) still realises the vertical force v̄1 exactly (the horizontal one becomes
     /// v2 · v̄1 / v̂1: a transient gain on travel). docs/control.md §3.
     pub collective_tau: f64,
+    /// Whether the thrust may reverse in flight (S = −1 in eq. 5 once v1 ≤ −`v1_min`; the
+    /// paper's eqs 5–6). Off, S stays +1 and the floor holds v1 at `v1_min` (reported to
+    /// the elevation law): on the rig, whose pitch command is limited to ±0.5 rad, a
+    /// reversal flips θ* across the whole range and the pitch loop cannot follow
+    /// (docs/control.md §3). A gains-file option, not a PARAM.
+    pub reverse_thrust: bool,
     /// Smallest rotor force the autopilot commands, N (−∞ when unlimited). The plant's, never
     /// a gain: not in gains files, set from the profile's rotors.
     #[serde(skip)]
@@ -53,6 +59,7 @@ impl Default for AutopilotConfig {
             pitch_limit: 1.2,
             pitch_filter_omega: 40.0,
             collective_tau: 0.0,
+            reverse_thrust: true,
             rotor_min: f64::NEG_INFINITY,
             rotor_max: f64::INFINITY,
         }
@@ -343,7 +350,9 @@ impl Controller for Decoupled {
         let v2 = saturate(raw_v2, lim);
 
         // Eq. (6) through the command filter, which also supplies θ̇* and θ̈*.
-        self.thrust_sign = collective_sign(v1, self.cfg.v1_min, self.thrust_sign);
+        if self.cfg.reverse_thrust {
+            self.thrust_sign = collective_sign(v1, self.cfg.v1_min, self.thrust_sign);
+        }
         let sign = self.thrust_sign;
         // cos ε and θ* once for the tick: the pitch command here and eqs (5)–(6) below.
         let c = obs.cos_elevation.max(self.cfg.cos_min);
@@ -418,7 +427,7 @@ impl Controller for Decoupled {
         self.pitch
             .preset(&axis_input(obs, PITCH, last.pitch_ref), last.u2);
         self.last_good = (last.front, last.back);
-        self.thrust_sign = if last.front + last.back < 0.0 {
+        self.thrust_sign = if self.cfg.reverse_thrust && last.front + last.back < 0.0 {
             -1.0
         } else {
             1.0
@@ -564,18 +573,20 @@ mod tests {
         (c, cells)
     }
 
+    /// Make the scripted elevation and travel laws return v1 and v2 (u2 = 0).
+    fn set(cells: &[std::sync::Arc<std::sync::Mutex<f64>>; 3], v1: f64, v2: f64) {
+        for (cell, v) in cells.iter().zip([v1, 0.0, v2]) {
+            if let Ok(mut c) = cell.lock() {
+                *c = v;
+            }
+        }
+    }
+
     #[test]
     fn slow_collective_keeps_the_pitch_command_through_a_collective_drop() {
         // A light plant's v1 dropping from 2 N to 0.6 N in one tick: eq. (6) on v1 itself
         // moves θ* from atan(1/2) to atan(1/0.6) at once; on the slow collective it barely
         // moves, and the vertical force cos θ* u1 is still exactly the requested v1.
-        let set = |cells: &[std::sync::Arc<std::sync::Mutex<f64>>; 3], v1: f64, v2: f64| {
-            for (cell, v) in cells.iter().zip([v1, 0.0, v2]) {
-                if let Ok(mut c) = cell.lock() {
-                    *c = v;
-                }
-            }
-        };
         let obs = Observation::default();
         let reference = Reference::default();
         let dt = 0.01;
@@ -608,6 +619,30 @@ mod tests {
         let slow = (1.0f64 / (2.0 - 1.4 * (1.0 - (-0.01f64 / 0.5).exp()))).atan();
         assert!((commands[1] - slow).abs() < 1e-9, "{commands:?}");
         assert!(commands[1] < 0.47, "{commands:?}");
+    }
+
+    #[test]
+    fn without_reverse_thrust_a_negative_v1_is_floored_and_the_pitch_command_keeps_its_sign() {
+        let (obs, reference) = (Observation::default(), Reference::default());
+        for reverse in [true, false] {
+            let cfg = AutopilotConfig {
+                reverse_thrust: reverse,
+                ..AutopilotConfig::default()
+            };
+            let (mut c, cells) = scripted(cfg);
+            set(&cells, 3.0, 1.0);
+            c.update(&obs, &reference, 0.01);
+            set(&cells, -2.0, 1.0);
+            let out = c.update(&obs, &reference, 0.01);
+            let theta = c.pitch_filter.target();
+            if reverse {
+                assert!(theta < 0.0 && out.front + out.back < 0.0, "{theta} {out:?}");
+            } else {
+                assert!(theta > 0.0 && out.front + out.back > 0.0, "{theta} {out:?}");
+                assert!((theta.cos() * (out.front + out.back) - cfg.v1_min).abs() < 1e-9);
+                assert!(out.limits[ELEVATION].lower, "{:?}", out.limits);
+            }
+        }
     }
 
     #[test]
