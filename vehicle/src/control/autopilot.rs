@@ -253,6 +253,13 @@ fn allocate_at(
     }
 }
 
+/// How far the slow collective v̂1 may be from v̄1, as a factor: the transient travel gain
+/// v̄1 / v̂1 of the slow collective stays within [1/2, 2]. Unbounded, a thrust reversal at
+/// start-up restarted v̂1 at the 0.5 N floor while |v̄1| grew to 5 N: a travel gain of 10
+/// that `asmc`'s switching term turned into a run-away
+/// (`travel_stays_controlled_when_the_plant_needs_reverse_thrust`).
+pub const SLOW_COLLECTIVE_RANGE: f64 = 2.0;
+
 /// A [`Controller`] made of three [`AxisLaw`]s behind the decoupling autopilot.
 pub struct Decoupled {
     kind: ControllerKind,
@@ -318,6 +325,10 @@ impl Decoupled {
             Some(s) if s * sign > 0.0 && s.is_finite() => s + self.slow_step.1 * (v1_bar - s),
             _ => v1_bar,
         };
+        // Within a factor SLOW_COLLECTIVE_RANGE of v̄1 (both have the sign S), so the
+        // transient travel gain v̄1 / v̂1 stays within [1/2, 2].
+        let m = v1_bar.abs();
+        let slow = (slow * sign).clamp(m / SLOW_COLLECTIVE_RANGE, m * SLOW_COLLECTIVE_RANGE) * sign;
         let slow = guarded_collective(slow, self.cfg.v1_min, sign);
         self.slow_v1 = Some(slow);
         slow
@@ -585,8 +596,8 @@ mod tests {
     #[test]
     fn slow_collective_keeps_the_pitch_command_through_a_collective_drop() {
         // A light plant's v1 dropping from 2 N to 0.6 N in one tick: eq. (6) on v1 itself
-        // moves θ* from atan(1/2) to atan(1/0.6) at once; on the slow collective it barely
-        // moves, and the vertical force cos θ* u1 is still exactly the requested v1.
+        // moves θ* from atan(1/2) to atan(1/0.6) at once; on the slow collective it moves
+        // less, and the vertical force cos θ* u1 is still exactly the requested v1.
         let obs = Observation::default();
         let reference = Reference::default();
         let dt = 0.01;
@@ -616,9 +627,11 @@ mod tests {
             (commands[0] - (1.0f64 / 0.6).atan()).abs() < 1e-9,
             "{commands:?}"
         );
-        let slow = (1.0f64 / (2.0 - 1.4 * (1.0 - (-0.01f64 / 0.5).exp()))).atan();
+        // The low-pass alone is still at 2 − 1.4 (1 − e^{−0.02}) ≈ 1.97 N; v̂1 is held within a
+        // factor 2 of v̄1, so at 1.2 N: θ* = atan(1 / 1.2) = 0.69 rad instead of 1.03.
+        let slow = (1.0f64 / (0.6 * SLOW_COLLECTIVE_RANGE)).atan();
         assert!((commands[1] - slow).abs() < 1e-9, "{commands:?}");
-        assert!(commands[1] < 0.47, "{commands:?}");
+        assert!(commands[1] < commands[0] - 0.3, "{commands:?}");
     }
 
     #[test]
