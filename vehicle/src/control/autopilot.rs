@@ -32,8 +32,9 @@ pub struct AutopilotConfig {
     /// (0: v̄1 itself, the paper's eq. 6). With a light plant v̄1 swings by more than the
     /// hover thrust in a transient, and θ* = atan(v2 / (v̄1 cos ε)) swings with it faster
     /// than the pitch loop can follow; dividing by a slow v̄1 keeps θ* off that loop, and
-    /// eq. (5) still realises the vertical force v̄1 exactly (the horizontal one becomes
-    /// v2 · v̄1 / v̂1: a transient gain on travel). docs/control.md §3.
+    /// eq. (5) still realises the vertical force v̄1 exactly while |θ*| is inside the pitch
+    /// limit (the horizontal one becomes v2 · v̄1 / v̂1: a transient gain on travel within
+    /// [1/2, 2], not a limit, so not reported to the travel law). docs/control.md §3.
     pub collective_tau: f64,
     /// Whether the thrust may reverse in flight (S = −1 in eq. 5 once v1 ≤ −`v1_min`; the
     /// paper's eqs 5–6). Off, S stays +1 and the floor holds v1 at `v1_min` (reported to
@@ -272,7 +273,7 @@ pub struct Decoupled {
     /// The sign S of eq. (5) in use (hysteresis, see [`collective_sign`]).
     thrust_sign: f64,
     /// The slow collective: the low-pass of v̄1 eq. (6) divides by (`collective_tau` > 0;
-    /// `None` until the first tick after a reset).
+    /// `None` until the first tick after `new`, `reset` or `handover`, which starts it at v̄1).
     slow_v1: Option<f64>,
     /// The slow collective's step 1 − e^{−dt/τ} for the bits of the last dt.
     slow_step: (u64, f64),
@@ -312,7 +313,8 @@ impl Decoupled {
 
     /// The v̄1 that eq. (6) divides by: v̄1 itself without the slow collective, else its
     /// first-order low-pass (exact for v̄1 held over `dt`), restarted at v̄1 when the thrust
-    /// sign changes, and floored like v̄1 (see [`guarded_collective`]).
+    /// sign changes, held within a factor [`SLOW_COLLECTIVE_RANGE`] of v̄1, and floored like
+    /// v̄1 (see [`guarded_collective`]).
     fn pitch_collective(&mut self, v1_bar: f64, sign: f64, dt: f64) -> f64 {
         let tau = self.cfg.collective_tau;
         if tau <= 0.0 {
@@ -635,6 +637,37 @@ mod tests {
     }
 
     #[test]
+    fn slow_collective_follows_its_low_pass_inside_the_bound_and_restarts() {
+        let (obs, reference) = (Observation::default(), Reference::default());
+        let cfg = AutopilotConfig {
+            collective_tau: 0.5,
+            ..AutopilotConfig::default()
+        };
+        let (mut c, cells) = scripted(cfg);
+        set(&cells, 2.0, 1.0);
+        c.update(&obs, &reference, 0.01);
+        // 2 N → 1.5 N stays inside the factor-2 bound: one step of the exact low-pass.
+        set(&cells, 1.5, 1.0);
+        c.update(&obs, &reference, 0.02);
+        let expected = 2.0 - 0.5 * (1.0 - (-0.02f64 / 0.5).exp());
+        assert!((c.slow_v1.unwrap_or(f64::NAN) - expected).abs() < 1e-12, "{:?}", c.slow_v1);
+        // A new dt is a new step.
+        c.update(&obs, &reference, 0.01);
+        let expected = expected + (1.0 - (-0.01f64 / 0.5).exp()) * (1.5 - expected);
+        assert!((c.slow_v1.unwrap_or(f64::NAN) - expected).abs() < 1e-12, "{:?}", c.slow_v1);
+        // A thrust reversal restarts it at v̄1; so do reset and handover.
+        set(&cells, -3.0, 1.0);
+        c.update(&obs, &reference, 0.01);
+        assert_eq!(c.slow_v1.map(f64::to_bits), Some((-3.0f64).to_bits()));
+        c.reset();
+        assert!(c.slow_v1.is_none());
+        c.update(&obs, &reference, 0.01);
+        let last = c.update(&obs, &reference, 0.01);
+        c.handover(&last, &obs, &reference);
+        assert!(c.slow_v1.is_none());
+    }
+
+    #[test]
     fn without_reverse_thrust_a_negative_v1_is_floored_and_the_pitch_command_keeps_its_sign() {
         let (obs, reference) = (Observation::default(), Reference::default());
         for reverse in [true, false] {
@@ -654,6 +687,10 @@ mod tests {
                 assert!(theta > 0.0 && out.front + out.back > 0.0, "{theta} {out:?}");
                 assert!((theta.cos() * (out.front + out.back) - cfg.v1_min).abs() < 1e-9);
                 assert!(out.limits[ELEVATION].lower, "{:?}", out.limits);
+                // A handover from a controller that was reversing keeps S = +1.
+                let reversing = Output { front: -1.0, back: -1.0, ..out };
+                c.handover(&reversing, &obs, &reference);
+                assert!(c.thrust_sign > 0.0);
             }
         }
     }

@@ -253,7 +253,9 @@ impl FlightLimits {
     ///   ψ̈ = (L_a/J_ψ) v1_h tan θ_t (eq. 3b with v2 = v1 tan θ);
     /// - elevation: margin · (L_a/J_ε) · the smaller of the collective's headroom above hover
     ///   at that tilt (min(signal limit, u1_max cos θ_t) − v1_h) and below it (v1_h − 0.2 v1_h,
-    ///   so v1 stays positive and the thrust never reverses);
+    ///   so v1 stays positive and the thrust need not reverse; with `reverse_thrust` off also
+    ///   at most (v1_h − v1_min) / margin, so the braking the reference asks for keeps v1
+    ///   above the floor the autopilot then holds it at);
     /// - jerk: the travel acceleration is reached no faster than twice the time the pitch
     ///   needs to swing to θ_t and stop at the largest u2 left at hover (bang-bang:
     ///   2 √(θ_t J_θ / (L_h u2_max))); the elevation's in 4 rotor lags + 0.1 s.
@@ -310,7 +312,13 @@ impl FlightLimits {
         let (tan_tilt, cos_tilt) = tan_cos(tilt);
         let travel_acc = gains.travel * (v1_h * tan_tilt).min(ap.signal_limit);
         let up = ap.signal_limit.min(u1_max * cos_tilt) - v1_h;
-        let down = 0.8 * v1_h;
+        // Braking (and so, the limit being symmetric, climbing) at most to v1 = 0.2 v1_h;
+        // without thrust reversal also no lower than the v1 floor the autopilot holds.
+        let down = if ap.reverse_thrust {
+            0.8 * v1_h
+        } else {
+            (0.8 * v1_h).min((v1_h - ap.v1_min) / FLIGHT_MARGIN)
+        };
         let elevation_acc = gains.elevation * up.min(down).max(0.0);
         let u2_max = ap
             .signal_limit
