@@ -12,7 +12,7 @@
 # Then scripts/median-seed.py writes vehicle/gains/<profile>.toml with, per controller, the
 # gains of the seed whose validation objective is the median over the seeds.
 #
-#   PER_GAIN  evaluations per free gain (effort rule)            [15]
+#   PER_GAIN  evaluations per free gain (effort rule)            [60]
 #   SEEDS     tuning seeds                                       [1 2 3 4 5]
 #   PROFILES  profiles                                           [paper rig]
 #   CONTROLLERS controllers, in tuning order           [all: `heli-vehicle controllers`]
@@ -20,11 +20,11 @@
 #   RESUME=1  start each seed from its existing seed file (to tune CONTROLLERS into it; the
 #             same result as one chained run, since a search only changes its own gains)
 #
-# The defaults (PER_GAIN=15, seeds 1-5) are what the checked-in files were made with
-# (docs/control.md §8: 60 per gain did not fit the shared machine for five seeds).
+# The defaults (PER_GAIN=60, seeds 1-5) are what the checked-in files were made with
+# (December 23; about 25 minutes per profile on two cores, two profiles or seed groups at a time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PER_GAIN=${PER_GAIN:-15}
+PER_GAIN=${PER_GAIN:-60}
 SEEDS=${SEEDS:-1 2 3 4 5}
 PROFILES=${PROFILES:-paper rig}
 TUNE=${TUNE:-1}
