@@ -650,11 +650,19 @@ mod tests {
         set(&cells, 1.5, 1.0);
         c.update(&obs, &reference, 0.02);
         let expected = 2.0 - 0.5 * (1.0 - (-0.02f64 / 0.5).exp());
-        assert!((c.slow_v1.unwrap_or(f64::NAN) - expected).abs() < 1e-12, "{:?}", c.slow_v1);
+        assert!(
+            (c.slow_v1.unwrap_or(f64::NAN) - expected).abs() < 1e-12,
+            "{:?}",
+            c.slow_v1
+        );
         // A new dt is a new step.
         c.update(&obs, &reference, 0.01);
         let expected = expected + (1.0 - (-0.01f64 / 0.5).exp()) * (1.5 - expected);
-        assert!((c.slow_v1.unwrap_or(f64::NAN) - expected).abs() < 1e-12, "{:?}", c.slow_v1);
+        assert!(
+            (c.slow_v1.unwrap_or(f64::NAN) - expected).abs() < 1e-12,
+            "{:?}",
+            c.slow_v1
+        );
         // A thrust reversal restarts it at v̄1; so do reset and handover.
         set(&cells, -3.0, 1.0);
         c.update(&obs, &reference, 0.01);
@@ -688,7 +696,11 @@ mod tests {
                 assert!((theta.cos() * (out.front + out.back) - cfg.v1_min).abs() < 1e-9);
                 assert!(out.limits[ELEVATION].lower, "{:?}", out.limits);
                 // A handover from a controller that was reversing keeps S = +1.
-                let reversing = Output { front: -1.0, back: -1.0, ..out };
+                let reversing = Output {
+                    front: -1.0,
+                    back: -1.0,
+                    ..out
+                };
                 c.handover(&reversing, &obs, &reference);
                 assert!(c.thrust_sign > 0.0);
             }
