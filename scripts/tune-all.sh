@@ -20,7 +20,7 @@
 #   RESUME=1  start each seed from its existing seed file (to tune CONTROLLERS into it; the
 #             same result as one chained run, since a search only changes its own gains)
 #
-# The defaults (PER_GAIN=60, seeds 1-5) are what the checked-in files were made with
+# The defaults (PER_GAIN=60, seeds 1-5) are what the checked-in rig files were made with (the paper files: PER_GAIN=15, December 18)
 # (December 23; about 25 minutes per profile on two cores, two profiles or seed groups at a time).
 set -euo pipefail
 cd "$(dirname "$0")/.."

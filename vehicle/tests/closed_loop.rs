@@ -171,16 +171,15 @@ fn results_do_not_hinge_on_the_last_bits_of_the_gains() {
     // step sequence under the flight reference. asmc's switching term may amplify the change
     // into its chattering, so only its outcome is held. The step sequence under the paper's
     // reference asks for far more pitch than any envelope (it2, t1 and adaptive exceed the
-    // 1.4 rad pitch bound there and recover): there only the outcome is held (with the gains
-    // of December 23 it2's ζ_e moves by 3.6e-7 and adaptive's by 5.1e-3, 3.8e-7 with the
-    // slow collective off; the others by less than 1e-11; docs/evaluation.md, "Sensitivity").
+    // 1.4 rad pitch bound there and recover): its outcome is held too, its ζ_e within 1e-8
+    // (measured: it2 3.2e-9, t1 6.1e-10, the others ≤ 2.2e-12).
     let profile = Profile::builtin("paper").expect("built-in profile");
     let tuned = Gains::tuned("paper").expect("tuned gains");
     let nominal = Scenario::builtin("nominal").expect("built-in scenario");
     let cases = [
         (&nominal, ReferenceKind::Paper, 1e-9),
         (&nominal, ReferenceKind::Flight, 1e-9),
-        (&sequence(), ReferenceKind::Paper, f64::INFINITY),
+        (&sequence(), ReferenceKind::Paper, 1e-8),
         (&sequence(), ReferenceKind::Flight, 1e-9),
     ];
     let mut failures = Vec::new();
