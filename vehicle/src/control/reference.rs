@@ -245,6 +245,12 @@ pub struct FlightLimits {
 /// feedback: disturbances, model error, the controllers' own transients).
 pub const FLIGHT_MARGIN: f64 = 0.7;
 
+/// The largest pitch the flight reference plans for, as a share of the pitch-command limit:
+/// the travel's tilt ([`FLIGHT_MARGIN`] of it) and a third of the margin left, which braking
+/// the elevation at full rate may add while the travel accelerates at full tilt (at ε = 0; at
+/// an elevation ε the same forces need tan θ / cos² ε). What is left is the feedback's.
+pub const FLIGHT_PITCH_SHARE: f64 = 0.8;
+
 impl FlightLimits {
     /// The limits a helicopter of `model` can follow with the autopilot limits `ap`
     /// (signal saturation, pitch-command limit, rotor limits), with [`FLIGHT_MARGIN`]:
@@ -255,10 +261,15 @@ impl FlightLimits {
     ///   at that tilt (min(signal limit, u1_max cos θ_t) − v1_h) and below it (v1_h − 0.2 v1_h,
     ///   so v1 stays positive and the thrust need not reverse; with `reverse_thrust` off also
     ///   at most (v1_h − v1_min) / margin, so the braking the reference asks for keeps v1
-    ///   above the floor the autopilot then holds it at);
+    ///   above the floor the autopilot then holds it at; and at most v1_h (1 − tan θ_t /
+    ///   tan θ_c) / margin, θ_c = θ_t · [`FLIGHT_PITCH_SHARE`] / margin: travelling at full
+    ///   tilt while the elevation brakes at full rate, v1 drops to v1_h tan θ_t / tan θ_c, and
+    ///   the tilt that keeps the horizontal force, atan(v1_h tan θ_t / v1), stays within θ_c,
+    ///   a third of the margin the travel leaves to the limit; at ε = 0);
     /// - jerk: the travel acceleration is reached no faster than twice the time the pitch
-    ///   needs to swing to θ_t and stop at the largest u2 left at hover (bang-bang:
-    ///   2 √(θ_t J_θ / (L_h u2_max))); the elevation's in 4 rotor lags + 0.1 s.
+    ///   needs to follow: to swing to θ_t and stop at the largest u2 left at hover
+    ///   (bang-bang: 2 √(θ_t J_θ / (L_h u2_max))), after the θ* filter's lag behind a ramp
+    ///   (2/ω, ω its `pitch_filter_omega`); the elevation's in 4 rotor lags + 0.1 s.
     pub fn derive(
         model: &heli_sim::HeliParams,
         ap: &super::autopilot::AutopilotConfig,
@@ -281,22 +292,22 @@ impl FlightLimits {
             rotor_lag,
             hover,
             f64::acos,
-            |t| (t.tan(), t.cos()),
+            tilt_trig,
             |tilt, u2_max| swing(model, tilt, u2_max),
         )
     }
 
     /// [`FlightLimits::derive_at`] with the rotors' tilt limit acos(v1_h / u1_max) from
-    /// `rotor_tilt` (any value ≥ the pitch limit where the pitch limit is the smaller) and
-    /// (tan, cos) of the tilt from `tan_cos` and the pitch swing time from `swing_of` (tilt,
-    /// u2_max) ([`HoverLimits`] remembers them), the model's gains from `gains`.
+    /// `rotor_tilt` (any value ≥ the pitch limit where the pitch limit is the smaller),
+    /// (tan θ_t, cos θ_t, tan θ_c) of the tilt θ_t from `trig` ([`tilt_trig`]) and the pitch
+    /// swing time from `swing_of` (tilt, u2_max) ([`HoverLimits`] remembers them), the model's gains from `gains`.
     fn derive_with(
         gains: &Gains,
         ap: &super::autopilot::AutopilotConfig,
         rotor_lag: f64,
         hover: f64,
         rotor_tilt: impl FnOnce(f64) -> f64,
-        tan_cos: impl FnOnce(f64) -> (f64, f64),
+        trig: impl FnOnce(f64) -> (f64, f64, f64),
         swing_of: impl FnOnce(f64, f64) -> f64,
     ) -> Self {
         let v1_h = hover.max(ap.v1_min);
@@ -309,16 +320,23 @@ impl FlightLimits {
             f64::INFINITY
         };
         let tilt = FLIGHT_MARGIN * ap.pitch_limit.min(tilt_rotors);
-        let (tan_tilt, cos_tilt) = tan_cos(tilt);
+        let (tan_tilt, cos_tilt, tan_combined) = trig(tilt);
         let travel_acc = gains.travel * (v1_h * tan_tilt).min(ap.signal_limit);
         let up = ap.signal_limit.min(u1_max * cos_tilt) - v1_h;
         // Braking (and so, the limit being symmetric, climbing) at most to v1 = 0.2 v1_h;
         // without thrust reversal also no lower than the v1 floor the autopilot holds.
-        let down = if ap.reverse_thrust {
-            0.8 * v1_h
+        // And no lower than the collective that still gives the travel's force within θ_c.
+        let combined = if tan_combined > 0.0 {
+            v1_h * (1.0 - tan_tilt / tan_combined) / FLIGHT_MARGIN
         } else {
-            (0.8 * v1_h).min((v1_h - ap.v1_min) / FLIGHT_MARGIN)
+            f64::INFINITY
         };
+        let floor = if ap.reverse_thrust {
+            f64::INFINITY
+        } else {
+            (v1_h - ap.v1_min) / FLIGHT_MARGIN
+        };
+        let down = (0.8 * v1_h).min(floor).min(combined);
         let elevation_acc = gains.elevation * up.min(down).max(0.0);
         let u2_max = ap
             .signal_limit
@@ -329,7 +347,7 @@ impl FlightLimits {
             elevation_acc,
             elevation_jerk: elevation_acc / (4.0 * rotor_lag + 0.1),
             travel_acc,
-            travel_jerk: travel_acc / (2.0 * swing),
+            travel_jerk: travel_acc / (2.0 * (swing + 2.0 / ap.pitch_filter_omega)),
         }
     }
 }
@@ -353,6 +371,13 @@ impl Gains {
     }
 }
 
+/// (tan θ_t, cos θ_t, tan θ_c) of the travel tilt θ_t, θ_c = θ_t · [`FLIGHT_PITCH_SHARE`] /
+/// [`FLIGHT_MARGIN`] the largest tilt planned for (see [`FlightLimits::derive`]).
+fn tilt_trig(tilt: f64) -> (f64, f64, f64) {
+    let combined = tilt * (FLIGHT_PITCH_SHARE / FLIGHT_MARGIN);
+    (tilt.tan(), tilt.cos(), combined.tan())
+}
+
 /// The time for the pitch to swing to `tilt` and stop at the differential `u2_max`
 /// (bang-bang), twice: 2 √(tilt J_θ / (L_h u2_max)) (see [`FlightLimits::derive`]).
 fn swing(model: &heli_sim::HeliParams, tilt: f64, u2_max: f64) -> f64 {
@@ -361,11 +386,11 @@ fn swing(model: &heli_sim::HeliParams, tilt: f64, u2_max: f64) -> f64 {
 
 /// [`FlightLimits::derive_at`] of one model, autopilot and rotor lag for a hover thrust that
 /// moves every period (the pilot's in-flight scaling): the same limits bit for bit, without
-/// the three libm calls per period while the pitch limit, not the rotors, bounds the tilt, and
+/// the four libm calls per period while the pitch limit, not the rotors, bounds the tilt, and
 /// with the model's quotients and the pitch swing time (a division and a square root) kept.
 /// acos(x) is skipped where it surely exceeds the pitch limit (x at least 10⁻⁹ below
 /// cos(pitch limit): acos falls faster than 1 per unit there, far more than its rounding), and
-/// the tilt's tangent and cosine are kept for the last tilt.
+/// the last tilt's [`tilt_trig`] is kept.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HoverLimits {
     model: heli_sim::HeliParams,
@@ -373,8 +398,8 @@ pub struct HoverLimits {
     rotor_lag: f64,
     /// acos(x) > the pitch limit for every x ≤ this (−∞: always call acos).
     acos_beyond: f64,
-    /// The last tilt's bits with its (tan, cos).
-    tilt: (u64, (f64, f64)),
+    /// The last tilt's bits with its [`tilt_trig`].
+    tilt: (u64, (f64, f64, f64)),
     /// [`FlightLimits::derive_with`]'s model quotients.
     gains: Gains,
     /// The last (tilt, u2_max)'s bits with its pitch swing time.
@@ -399,7 +424,7 @@ impl HoverLimits {
             ap: *ap,
             rotor_lag,
             acos_beyond,
-            tilt: (f64::NAN.to_bits(), (f64::NAN, f64::NAN)),
+            tilt: (f64::NAN.to_bits(), (f64::NAN, f64::NAN, f64::NAN)),
             gains: Gains::of(model),
             swing: ((f64::NAN.to_bits(), f64::NAN.to_bits()), f64::NAN),
         }
@@ -419,7 +444,7 @@ impl HoverLimits {
             |x| if x <= beyond { f64::INFINITY } else { x.acos() },
             |t| {
                 if t.to_bits() != last.0 {
-                    *last = (t.to_bits(), (t.tan(), t.cos()));
+                    *last = (t.to_bits(), tilt_trig(t));
                 }
                 last.1
             },
@@ -839,6 +864,60 @@ mod tests {
         assert!(paper.travel_acc > 1.0 && paper.travel_acc < 7.0);
         assert!(rig.travel_acc < paper.travel_acc && rig.elevation_acc < paper.elevation_acc);
         assert!(rig.elevation_acc > 0.0);
+    }
+
+    /// Travelling at full tilt while the elevation brakes at full rate: v1 drops by
+    /// margin × the braking the elevation limit implies, and the tilt that keeps the travel's
+    /// horizontal force, atan(v1_h tan θ_t / v1), must stay within θ_c (below the pitch limit).
+    /// Before, the elevation could brake to 0.44 v1_h whatever the travel needed: under
+    /// `paper` that asked for the whole 1.2 rad pitch limit, and the random missions' pitch
+    /// reached 1.1 rad with the slow collective.
+    #[test]
+    fn elevation_braking_leaves_the_travel_its_tilt() {
+        use crate::control::autopilot::AutopilotConfig;
+        let model = heli_sim::HeliParams::default();
+        let rig = AutopilotConfig {
+            signal_limit: 5.7,
+            pitch_limit: 0.9 * 0.5585,
+            rotor_min: -2.85,
+            rotor_max: 2.85,
+            reverse_thrust: false,
+            ..Default::default()
+        };
+        for ap in [AutopilotConfig::default(), rig] {
+            for hover in [1.25, 2.2, 4.41] {
+                let l = FlightLimits::derive_at(&model, &ap, 0.05, hover);
+                let g = Gains::of(&model);
+                let tilt_tan = l.travel_acc / (g.travel * hover);
+                let v1_low = hover - l.elevation_acc / (g.elevation / FLIGHT_MARGIN);
+                assert!(v1_low > 0.0, "{hover} {l:?}");
+                let need = (hover * tilt_tan / v1_low).atan();
+                let combined = tilt_tan.atan() * FLIGHT_PITCH_SHARE / FLIGHT_MARGIN;
+                assert!(need <= combined + 1e-9, "{hover}: {need} > {combined}");
+                assert!(need < ap.pitch_limit, "{hover}: {need}");
+                assert!(l.elevation_acc > 0.0);
+            }
+        }
+    }
+
+    /// The travel jerk leaves the θ* filter its lag: halving the filter's frequency lowers
+    /// the jerk limit and nothing else.
+    #[test]
+    fn travel_jerk_counts_the_pitch_command_filter() {
+        use crate::control::autopilot::AutopilotConfig;
+        let model = heli_sim::HeliParams::default();
+        let fast = AutopilotConfig::default();
+        let slow = AutopilotConfig {
+            pitch_filter_omega: fast.pitch_filter_omega / 2.0,
+            ..fast
+        };
+        let (a, b) = (
+            FlightLimits::derive(&model, &fast, 0.0),
+            FlightLimits::derive(&model, &slow, 0.0),
+        );
+        assert!(b.travel_jerk < a.travel_jerk);
+        let same = |x: &FlightLimits| [x.elevation_acc, x.elevation_jerk, x.travel_acc];
+        assert_eq!(same(&a).map(f64::to_bits), same(&b).map(f64::to_bits));
     }
 
     proptest::proptest! {
