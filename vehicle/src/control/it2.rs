@@ -7,6 +7,8 @@
 //!
 //! Ŵ̇ = −Γ Φ̂ Bᵀ P E = −Γ ⊙ Φ̂ η̂ (P₂₁ e + P₂₂ ė),  Ŵ clipped to ±`weight_limit`   (eq. 20)
 //!
+//! (with `leakage` σ > 0 each fuzzy weight also moves by −σ Φ̂_k Ŵ_k: not in the paper),
+//!
 //! with P solving AᵀP + PA = −Q for A = [[0, 1], [−K_p, −K_d]] (eq. 21). The PD term is
 //! Table 2's K read as Remark 2's start-up gains (see docs/control.md for every reading).
 
@@ -42,6 +44,14 @@ pub struct It2AxisConfig {
     pub q: [f64; 2],
     /// Bound on every weight |Ŵ_k|, N (projection by clipping keeps weights finite).
     pub weight_limit: f64,
+    /// Leakage σ of the fuzzy weights, 1/s (not in the paper; 0 = eq. 20 as written): each
+    /// step also moves Ŵ_k by −σ Φ̂_k Ŵ_k, so a weight forgets in proportion to how much its
+    /// rule fires (a local σ-modification; the gravity weight keeps no leakage). Without it
+    /// the rules that fire only in transients keep whatever each transient taught them, and
+    /// on the rig their sum drifted over a two-minute mission into a travel–pitch limit cycle
+    /// at the rotor limits (docs/control.md §4.4).
+    #[serde(default)]
+    pub leakage: f64,
     /// Undo an adaptation step that pushed the output further into saturation (weight
     /// anti-windup; not in the paper). Without it, weights keep integrating while the rotors
     /// are at their limit and the loop relaxes into a slow oscillation on the rig.
@@ -129,6 +139,7 @@ impl It2AxisConfig {
             kd: 2.0 * lambda,
             q: [50.0, 50.0],
             weight_limit: 20.0,
+            leakage: 0.0,
             freeze_when_saturated: true,
             error_centres: PAPER_ERROR_CENTRES,
             rate_centres: [-2.0, -0.5, 0.0, 0.5, 2.0],
@@ -202,6 +213,7 @@ impl It2AxisConfig {
         gain!(kd, "1/s", Positive, "Kd of the error dynamics A (eq. 21)").param("KD", 0.001, 1000.0),
         gain!(weight_limit, "N", Positive, "bound on every fuzzy weight |W|").param("WLIM", 0.01, 1000.0),
         gain!(fou, "", Fraction, "footprint of uncertainty of the fuzzy sets").param("FOU", 0.0, 0.99),
+        gain!(leakage, "1/s", NonNegative, "leakage sigma of the fuzzy weights (0 = eq. 20)").param("LEAK", 0.0, 100.0),
         GainSpec::new("error_scale", "", Rule::Positive, "error centres / Section 4.1's",
             |a: &Self| Some(a.error_centres[4] / PAPER_ERROR_CENTRES[4]),
             |a, v| a.error_centres = PAPER_ERROR_CENTRES.map(|c| c * v)).search(0.1, 100.0),
@@ -356,6 +368,8 @@ pub struct It2Law {
     p21: f64,
     p22: f64,
     weight_limit: f64,
+    /// σ of the fuzzy weights' leakage.
+    leakage: f64,
     freeze_when_saturated: bool,
     fuzzy: FuzzySystem,
     /// `fuzzy`'s sparse regressor, precomputed.
@@ -411,6 +425,7 @@ impl It2Law {
             p21: p[1][0],
             p22: p[1][1],
             weight_limit: cfg.weight_limit,
+            leakage: cfg.leakage,
             freeze_when_saturated: cfg.freeze_when_saturated,
             fuzzy: cfg.fuzzy(),
             sparse: SparseRegressor::new(&cfg.fuzzy()),
@@ -454,11 +469,17 @@ impl It2Law {
         let fuzzy = entries
             .iter()
             .fold(-0.0, |s, &(k, _)| s + self.phi[k] * self.weights[k]);
-        let lim = self.weight_limit;
+        let (lim, rules) = (self.weight_limit, self.rules);
+        let leak = dt * self.leakage;
         for (k, old) in entries.iter_mut() {
             let w = &mut self.weights[*k];
             *old = *w;
-            *w = (*w - dt * self.gamma[*k] * self.phi[*k] * e1).clamp(-lim, lim);
+            let step = dt * self.gamma[*k] * self.phi[*k] * e1;
+            *w = if *k < rules && leak > 0.0 {
+                (*w - step - leak * self.phi[*k] * *w).clamp(-lim, lim)
+            } else {
+                (*w - step).clamp(-lim, lim)
+            };
         }
         fuzzy
     }
@@ -470,9 +491,16 @@ impl It2Law {
         let fuzzy = self.phi.iter().zip(&self.weights).map(|(p, w)| p * w).sum();
         self.previous.all = true;
         self.previous.dense.clone_from(&self.weights);
-        let lim = self.weight_limit;
-        for ((w, g), p) in self.weights.iter_mut().zip(&self.gamma).zip(&self.phi) {
-            *w = (*w - dt * g * p * e1).clamp(-lim, lim);
+        let (lim, rules) = (self.weight_limit, self.rules);
+        let leak = dt * self.leakage;
+        let triples = self.weights.iter_mut().zip(&self.gamma).zip(&self.phi);
+        for (k, ((w, g), p)) in triples.enumerate() {
+            let step = dt * g * p * e1;
+            *w = if k < rules && leak > 0.0 {
+                (*w - step - leak * p * *w).clamp(-lim, lim)
+            } else {
+                (*w - step).clamp(-lim, lim)
+            };
         }
         fuzzy
     }
@@ -581,8 +609,15 @@ mod tests {
             let e1 = l.eta * (l.p21 * input.e + l.p22 * input.de);
             let lim = l.weight_limit;
             self.previous.copy_from_slice(&l.weights);
-            for ((w, g), p) in l.weights.iter_mut().zip(&l.gamma).zip(&l.phi) {
-                *w = (*w - dt * g * p * e1).clamp(-lim, lim);
+            let leak = dt * l.leakage;
+            let rules = l.rules;
+            for (k, ((w, g), p)) in l.weights.iter_mut().zip(&l.gamma).zip(&l.phi).enumerate() {
+                let step = dt * g * p * e1;
+                *w = if k < rules && leak > 0.0 {
+                    (*w - step - leak * p * *w).clamp(-lim, lim)
+                } else {
+                    (*w - step).clamp(-lim, lim)
+                };
             }
             fuzzy + l.backbone(input)
         }
@@ -615,12 +650,14 @@ mod tests {
                 (-0.05f64..0.05, -3.0f64..3.0, -1.0f64..1.0, 0u8..4), 1..200),
             diagonal in any::<bool>(), gravity in any::<bool>(), fou in 0.0f64..0.9,
             gamma_scale in 0.1f64..300.0,
+            leakage in prop_oneof![Just(0.0), 0.0f64..2.0],
         ) {
             let cfg = It2AxisConfig {
                 rules: if diagonal { RuleTable::Diagonal } else { RuleTable::Full },
                 gravity: gravity.then_some(GravityTerm { regressor: GravityRegressor::Cos, gamma: 3.0 }),
                 fou,
                 gamma_scale,
+                leakage,
                 ..It2AxisConfig::elevation()
             };
             let mut fast = It2Law::new(&cfg).unwrap();
@@ -678,6 +715,43 @@ mod tests {
         let before = law.weights();
         assert!(law.update(&input(f64::NAN, 0.0), 0.01).is_nan());
         assert_eq!(law.weights(), before);
+    }
+
+    /// A periodic transient whose adaptation does not average out: eq. 20 alone walks the
+    /// weights to their bound; with leakage they settle on an orbit well inside it, and the
+    /// gravity weight (no leakage) keeps learning as before.
+    #[test]
+    fn leakage_keeps_the_weights_of_transients_from_drifting() {
+        let run = |leakage: f64| {
+            let cfg = It2AxisConfig {
+                leakage,
+                gravity: Some(GravityTerm {
+                    regressor: GravityRegressor::Constant,
+                    gamma: 1.0,
+                }),
+                ..It2AxisConfig::travel()
+            };
+            let mut law = It2Law::new(&cfg).unwrap();
+            for i in 0..200_000 {
+                let t = i as f64 * 0.01;
+                let i = AxisInput {
+                    e: 0.01 * t.sin() + 0.004 * (2.0 * t).cos(),
+                    de: 0.01 * t.cos() - 0.008 * (2.0 * t).sin(),
+                    cos_elevation: 1.0,
+                    ..Default::default()
+                };
+                law.update(&i, 0.01);
+            }
+            let w = law.weights();
+            let fuzzy = w[..w.len() - 1].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            (fuzzy, w[w.len() - 1])
+        };
+        let (drift, g0) = run(0.0);
+        let (kept, g1) = run(0.5);
+        eprintln!("max |w| without leakage {drift}, with {kept}");
+        assert!(drift > 5.0, "{drift}");
+        assert!(kept < 0.5 * drift, "{kept} vs {drift}");
+        assert!(g0.is_finite() && g1.is_finite() && g1.abs() > 0.0);
     }
 
     #[test]
