@@ -20,8 +20,9 @@
 #   RESUME=1  start each seed from its existing seed file (to tune CONTROLLERS into it; the
 #             same result as one chained run, since a search only changes its own gains)
 #
-# The defaults (PER_GAIN=60, seeds 1-5) are what the checked-in rig files were made with (the paper files: PER_GAIN=15, December 18)
-# (December 23; about 25 minutes per profile on two cores, two profiles or seed groups at a time).
+# The defaults (PER_GAIN=60, seeds 1-5) are what the checked-in files of both profiles were made
+# with (December 24; about 15 minutes per profile on two cores with two seed groups at a time,
+# about 17 minutes for both profiles run side by side).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PER_GAIN=${PER_GAIN:-60}

@@ -4,7 +4,8 @@
 use heli_sim::{Profile, Scenario};
 use heli_vehicle::control::registry::{ControllerKind, Gains};
 use heli_vehicle::eval::run::ReferenceKind;
-use heli_vehicle::eval::{Metrics, RunSpec, run};
+use heli_vehicle::eval::run::run_with_extras;
+use heli_vehicle::eval::{Metrics, RunSpec, random_sequence, run};
 
 /// A built-in scenario under a built-in profile with its tuned gains, flying `reference`.
 fn fly_with(
@@ -84,6 +85,32 @@ fn every_controller_is_stable_on_the_flight_reference_under_the_rig_profile() {
             let m = fly_with(c, &scenario, "rig", ReferenceKind::Flight);
             assert!(m.stable, "{c} / {}: {m:?}", scenario.name);
         }
+    }
+}
+
+/// A ten-minute mission of 60 random set-points (10 s each, elevation −5…25°, travel changes
+/// 30–120°) on the flight reference, the default controller: it ends converged with the pitch
+/// inside its limit, under both profiles. Without the weights' leakage the rig's
+/// rules that fire only in transients drift, and within ten minutes the travel and pitch
+/// lock into a limit cycle at the rotor limits with the pitch at the stops (docs/control.md
+/// §4.4); the tuner's two-minute mission does not show it.
+#[test]
+fn it2_flies_a_ten_minute_mission_without_drifting() {
+    let mission = random_sequence(21, 60).expect("mission");
+    for name in ["paper", "rig"] {
+        let profile = Profile::builtin(name).expect("built-in profile");
+        let gains = ReferenceKind::Flight.apply(&Gains::tuned(name).expect("tuned gains"));
+        let spec = RunSpec::new(&mission, &profile, ControllerKind::It2, &gains);
+        let (r, x) = run_with_extras(&spec).expect("run starts");
+        let m = r.metrics;
+        assert!(m.converged, "{name}: {:?}", m.last_second_error);
+        // Inside the pitch-command limit (the rig's: 0.9 of its stops), and under `paper`
+        // within the 1.0 rad of issue 7's mission target.
+        assert!(
+            x.max_pitch < x.pitch_envelope.min(1.0),
+            "{name}: {}",
+            x.max_pitch
+        );
     }
 }
 

@@ -12,6 +12,7 @@ pub(crate) mod tune;
 
 pub use metrics::{Metrics, MetricsConfig};
 pub use run::{RunResult, RunSpec, Sample, run};
+pub use tune::random_sequence;
 
 /// A pool of one thread and one of two, for the tests that results do not depend on the
 /// thread count.

@@ -7,8 +7,13 @@
 //! reference) where feasible (hover thrust within 90 % of the rotors), mass ×2 also under the
 //! flight reference (it halves every loop gain while doubling the hover thrust, beyond the
 //! ×0.67 margin test; docs/control.md §8); the paper's disturbance test; the step sequence
-//! (sim/scenarios/extra/sequence.toml) under the flight reference; 16 fixed feasible Monte
-//! Carlo draws (±20 % on every parameter, random acceleration disturbances up to 1 rad/s²,
+//! (sim/scenarios/extra/sequence.toml) and a seeded random 12-item mission (2 minutes, seed 11,
+//! as [`random_sequence`]) under the flight reference; a light plant (Table 1's
+//! helicopter with the counterweight lightened to a hover thrust of 1.25 N, the kind of plant
+//! the Monte Carlo failures under `paper` were) under the flight reference; where the profile's
+//! autopilot reverses the thrust (`paper`), a plant that needs it (hover thrust −2 N: net
+//! downward force) under the paper's reference; 16 fixed feasible
+//! Monte Carlo draws (±20 % on every parameter, random acceleration disturbances up to 1 rad/s²,
 //! their own noise seeds; the first draws of `montecarlo::draw` with seed 101 that
 //! `montecarlo`'s classifier finds feasible for the profile and the base gains' envelope)
 //! under the flight reference; and three margin tests of the nominal flight: loop gain ×0.67
@@ -18,7 +23,9 @@
 //!
 //! J = ζ_e / (0.01 T) + ζ_c / (100 T) + min(Σ_axes max |e| over the last second / 10 mrad, 5)
 //!     + ((max |θ| − θ_env) / 0.1 rad)² beyond the pitch envelope θ_env (the autopilot's θ*
-//!     limit) + 2 × share of periods with a limit active + 5 if not stable,
+//!     limit under the paper's reference; under the flight reference the largest pitch it
+//!     plans for, 0.8 of the limit: `FLIGHT_PITCH_SHARE`) + 2 × share of periods with a limit
+//!     active + 5 if not stable,
 //!
 //! capped at 50 (a non-finite or failed run costs 50). Every term but the last is smooth in
 //! the run's figures; the last is small against the graded terms an unstable run also pays.
@@ -27,7 +34,7 @@
 //!
 //! **Validation set** ([`validation_set`]), never tuned on: 16 other feasible draws (seed
 //! 202; `montecarlo` reports seed 0), a
-//! seeded random six-item sequence (elevation −5…25°, travel changes 30–120°, 10 s apart), the
+//! seeded random 12-item sequence (elevation −5…25°, travel changes 30–120°, 10 s apart), the
 //! disturbance test and mass ×0.7 and ×1.4, all under the flight reference.
 //!
 //! **Search**, in the coordinates x ∈ [0, 1] of each free gain (its logarithm for log-scaled
@@ -48,6 +55,7 @@
 use super::montecarlo::{draw, envelope};
 use super::run::{ReferenceKind, RunExtras, RunResult, RunSpec, run_with_extras};
 use super::trim::{Margins, feasibility};
+use crate::control::reference::FLIGHT_PITCH_SHARE;
 use crate::control::registry::{self, ControllerKind, Gains};
 use crate::control::{FreeGain, Tunable};
 use heli_sim::{HeliParams, Profile, Scenario, SetStep};
@@ -177,6 +185,30 @@ fn draws(
     out
 }
 
+/// Set-points of the training and validation sets' random missions (10 s each): two minutes,
+/// long enough for the adaptation's drift to show (docs/control.md §4.4).
+const MISSION_ITEMS: usize = 12;
+
+/// Hover thrust of the training set's light plant, N: the failing Monte Carlo draws under
+/// `paper` are light plants (hover 1–1.5 N, docs/evaluation.md), the rest of the set is not.
+const LIGHT_HOVER: f64 = 1.25;
+
+/// Hover thrust of the training set's reverse-thrust plant, N (negative: it needs net downward
+/// force to hold the elevation; flown only where the autopilot reverses the thrust, S = −1 in
+/// eq. 5). `travel_stays_controlled_when_the_plant_needs_reverse_thrust` flies another such
+/// plant (−4.1 N); a `paper` seed of `asmc` that had not seen one lost its travel there.
+const REVERSE_HOVER: f64 = -2.0;
+
+/// Table 1's helicopter with the counterweight M_w changed until the hover thrust −G/L_a is
+/// `hover` N (lighter for a smaller one), arms and inertias unchanged.
+fn light_plant(hover: f64) -> HeliParams {
+    let p = HeliParams::default();
+    HeliParams {
+        m_w: (p.m_h * p.l_a + hover * p.l_a / p.g) / p.l_w,
+        ..p
+    }
+}
+
 fn sequence() -> anyhow::Result<Scenario> {
     Ok(Scenario::from_toml_str(include_str!(
         "../../../sim/scenarios/extra/sequence.toml"
@@ -235,6 +267,20 @@ pub fn training_set(profiles: &[Profile], gains: &Gains) -> anyhow::Result<Vec<C
             Paper,
         ));
         out.push(Case::new("sequence+flight", &sequence()?, p, Flight));
+        out.push(Case::new(
+            "mission+flight",
+            &random_sequence(11, MISSION_ITEMS)?,
+            p,
+            Flight,
+        ));
+        let mut light = Case::new("light+flight", &nominal, p, Flight);
+        light.nominal = light_plant(LIGHT_HOVER);
+        out.push(light);
+        if gains.autopilot.reverse_thrust {
+            let mut reverse = Case::new("reverse-thrust", &nominal, p, Paper);
+            reverse.nominal = light_plant(REVERSE_HOVER);
+            out.push(reverse);
+        }
         out.extend(draws(101, DRAWS, p, gains, &nominal, 2.0 / DRAWS as f64));
         for (label, gain, delay) in [
             ("gain0.67", 0.67, 0),
@@ -259,7 +305,7 @@ pub fn validation_set(profiles: &[Profile], gains: &Gains) -> anyhow::Result<Vec
         out.extend(draws(202, DRAWS, p, gains, &nominal, 2.0 / DRAWS as f64));
         out.push(Case::new(
             "random-sequence",
-            &random_sequence(7, 6)?,
+            &random_sequence(7, MISSION_ITEMS)?,
             p,
             Flight,
         ));
@@ -303,7 +349,11 @@ pub fn run_cost(case: &Case, controller: ControllerKind, gains: &Gains) -> f64 {
     let m = r.metrics;
     let t = case.scenario.duration.max(1.0);
     let end = (m.last_second_error.iter().sum::<f64>() / 0.01).min(5.0);
-    let pitch = ((x.max_pitch - x.pitch_envelope).max(0.0) / 0.1).powi(2);
+    let envelope = match case.reference {
+        ReferenceKind::Paper => x.pitch_envelope,
+        ReferenceKind::Flight => FLIGHT_PITCH_SHARE * x.pitch_envelope,
+    };
+    let pitch = ((x.max_pitch - envelope).max(0.0) / 0.1).powi(2);
     let unstable = if m.stable { 0.0 } else { 5.0 };
     let j =
         m.zeta_e / (0.01 * t) + m.zeta_c / (100.0 * t) + end + pitch + 2.0 * x.saturated + unstable;
@@ -566,6 +616,24 @@ mod tests {
     }
 
     #[test]
+    fn the_light_plant_hovers_on_the_light_thrust_with_nominal_inertias() {
+        let (p, n) = (light_plant(LIGHT_HOVER), HeliParams::default());
+        assert!((p.hover_thrust() - LIGHT_HOVER).abs() < 1e-9);
+        assert_eq!(HeliParams { m_w: n.m_w, ..p }, n);
+        for profile in ["paper", "rig"] {
+            let profile = Profile::builtin(profile).unwrap();
+            let env = envelope(&Gains::default(), &profile);
+            let why = feasibility(
+                &p,
+                &Scenario::builtin("nominal").unwrap(),
+                &env,
+                &Margins::default(),
+            );
+            assert!(!why.any(), "{}: {why:?}", profile.name);
+        }
+    }
+
+    #[test]
     fn training_set_holds_the_listed_cases_and_only_feasible_plants() {
         let paper = Profile::builtin("paper").unwrap();
         let rig = Profile::builtin("rig").unwrap();
@@ -580,6 +648,10 @@ mod tests {
             "paper/mass-double+flight",
             "paper/disturbance",
             "paper/sequence+flight",
+            "paper/light+flight",
+            "paper/mission+flight",
+            "paper/reverse-thrust",
+            "rig/light+flight",
             "rig/gain0.67",
             "rig/delay20ms",
         ] {
@@ -587,6 +659,12 @@ mod tests {
         }
         // Doubling the mass needs more than the rig's rotors give: left out.
         assert!(!labels.contains(&"rig/mass-double"));
+        // The reverse-thrust plant only where the autopilot reverses the thrust.
+        let rig_gains = Gains::tuned("rig").unwrap();
+        assert!(!rig_gains.autopilot.reverse_thrust);
+        let rig_cases = training_set(std::slice::from_ref(&rig), &rig_gains).unwrap();
+        assert!(rig_cases.iter().all(|c| !c.label.contains("reverse")));
+        assert!(light_plant(REVERSE_HOVER).gravity_torque() > 0.0);
         assert!(!labels.contains(&"rig/mass-double+flight"));
         for p in ["paper", "rig"] {
             let n = cases
