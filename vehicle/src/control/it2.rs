@@ -213,7 +213,7 @@ impl It2AxisConfig {
         gain!(kd, "1/s", Positive, "Kd of the error dynamics A (eq. 21)").param("KD", 0.001, 1000.0),
         gain!(weight_limit, "N", Positive, "bound on every fuzzy weight |W|").param("WLIM", 0.01, 1000.0),
         gain!(fou, "", Fraction, "footprint of uncertainty of the fuzzy sets").param("FOU", 0.0, 0.99),
-        gain!(leakage, "1/s", NonNegative, "leakage sigma of the fuzzy weights (0 = eq. 20)").param("LEAK", 0.0, 100.0),
+        gain!(leakage, "1/s", NonNegative, "leakage sigma of the fuzzy weights (0 = eq. 20)").param("LEAK", 0.0, 10.0),
         GainSpec::new("error_scale", "", Rule::Positive, "error centres / Section 4.1's",
             |a: &Self| Some(a.error_centres[4] / PAPER_ERROR_CENTRES[4]),
             |a, v| a.error_centres = PAPER_ERROR_CENTRES.map(|c| c * v)).search(0.1, 100.0),

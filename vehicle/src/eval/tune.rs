@@ -10,8 +10,8 @@
 //! (sim/scenarios/extra/sequence.toml) and a seeded random 12-item mission (2 minutes, seed 11,
 //! as [`random_sequence`]) under the flight reference; a light plant (Table 1's
 //! helicopter with the counterweight lightened to a hover thrust of 1.25 N, the kind of plant
-//! the Monte Carlo failures under `paper` were) under the flight reference; where the profile's
-//! autopilot reverses the thrust (`paper`), a plant that needs it (hover thrust −2 N: net
+//! the Monte Carlo failures under `paper` were) under the flight reference; where the base
+//! gains' autopilot reverses the thrust (`paper`'s), a plant that needs it (hover thrust −2 N: net
 //! downward force) under the paper's reference; 16 fixed feasible
 //! Monte Carlo draws (±20 % on every parameter, random acceleration disturbances up to 1 rad/s²,
 //! their own noise seeds; the first draws of `montecarlo::draw` with seed 101 that
