@@ -475,11 +475,8 @@ impl It2Law {
             let w = &mut self.weights[*k];
             *old = *w;
             let step = dt * self.gamma[*k] * self.phi[*k] * e1;
-            *w = if *k < rules && leak > 0.0 {
-                (*w - step - leak * self.phi[*k] * *w).clamp(-lim, lim)
-            } else {
-                (*w - step).clamp(-lim, lim)
-            };
+            let leak = if *k < rules { leak } else { 0.0 };
+            *w = adapted(*w, step, leak, self.phi[*k], lim);
         }
         fuzzy
     }
@@ -495,14 +492,21 @@ impl It2Law {
         let leak = dt * self.leakage;
         let triples = self.weights.iter_mut().zip(&self.gamma).zip(&self.phi);
         for (k, ((w, g), p)) in triples.enumerate() {
-            let step = dt * g * p * e1;
-            *w = if k < rules && leak > 0.0 {
-                (*w - step - leak * p * *w).clamp(-lim, lim)
-            } else {
-                (*w - step).clamp(-lim, lim)
-            };
+            let leak = if k < rules { leak } else { 0.0 };
+            *w = adapted(*w, dt * g * p * e1, leak, *p, lim);
         }
         fuzzy
+    }
+}
+
+/// One weight after one step of eq. (20): Ŵ_k − `step` (dt Γ_k Φ̂_k e1), with the leakage
+/// −`leak` Φ̂_k Ŵ_k (`leak` = dt σ; 0 for none), clipped to ±`lim`.
+#[inline]
+fn adapted(w: f64, step: f64, leak: f64, phi: f64, lim: f64) -> f64 {
+    if leak > 0.0 {
+        (w - step - leak * phi * w).clamp(-lim, lim)
+    } else {
+        (w - step).clamp(-lim, lim)
     }
 }
 
@@ -612,12 +616,8 @@ mod tests {
             let leak = dt * l.leakage;
             let rules = l.rules;
             for (k, ((w, g), p)) in l.weights.iter_mut().zip(&l.gamma).zip(&l.phi).enumerate() {
-                let step = dt * g * p * e1;
-                *w = if k < rules && leak > 0.0 {
-                    (*w - step - leak * p * *w).clamp(-lim, lim)
-                } else {
-                    (*w - step).clamp(-lim, lim)
-                };
+                let leak = if k < rules { leak } else { 0.0 };
+                *w = adapted(*w, dt * g * p * e1, leak, *p, lim);
             }
             fuzzy + l.backbone(input)
         }

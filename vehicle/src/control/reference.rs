@@ -293,14 +293,15 @@ impl FlightLimits {
             hover,
             f64::acos,
             tilt_trig,
-            |tilt, u2_max| swing(model, tilt, u2_max),
+            |tilt, u2_max| follow(model, ap, tilt, u2_max),
         )
     }
 
     /// [`FlightLimits::derive_at`] with the rotors' tilt limit acos(v1_h / u1_max) from
     /// `rotor_tilt` (any value ≥ the pitch limit where the pitch limit is the smaller),
-    /// (tan θ_t, cos θ_t, tan θ_c) of the tilt θ_t from `trig` ([`tilt_trig`]) and the pitch
-    /// swing time from `swing_of` (tilt, u2_max) ([`HoverLimits`] remembers them), the model's gains from `gains`.
+    /// (tan θ_t, cos θ_t, tan θ_t / tan θ_c) of the tilt θ_t from `trig` ([`tilt_trig`]) and
+    /// the pitch's follow time from `follow_of` (tilt, u2_max; [`follow`]) ([`HoverLimits`]
+    /// remembers them), the model's gains from `gains`.
     fn derive_with(
         gains: &Gains,
         ap: &super::autopilot::AutopilotConfig,
@@ -308,7 +309,7 @@ impl FlightLimits {
         hover: f64,
         rotor_tilt: impl FnOnce(f64) -> f64,
         trig: impl FnOnce(f64) -> (f64, f64, f64),
-        swing_of: impl FnOnce(f64, f64) -> f64,
+        follow_of: impl FnOnce(f64, f64) -> f64,
     ) -> Self {
         let v1_h = hover.max(ap.v1_min);
         let u1_max = 2.0 * ap.rotor_max * 0.9;
@@ -320,14 +321,14 @@ impl FlightLimits {
             f64::INFINITY
         };
         let tilt = FLIGHT_MARGIN * ap.pitch_limit.min(tilt_rotors);
-        let (tan_tilt, cos_tilt, tan_combined) = trig(tilt);
+        let (tan_tilt, cos_tilt, tan_ratio) = trig(tilt);
         let travel_acc = gains.travel * (v1_h * tan_tilt).min(ap.signal_limit);
         let up = ap.signal_limit.min(u1_max * cos_tilt) - v1_h;
         // Braking (and so, the limit being symmetric, climbing) at most to v1 = 0.2 v1_h;
         // without thrust reversal also no lower than the v1 floor the autopilot holds.
         // And no lower than the collective that still gives the travel's force within θ_c.
-        let combined = if tan_combined > 0.0 {
-            v1_h * (1.0 - tan_tilt / tan_combined) / FLIGHT_MARGIN
+        let combined = if tan_ratio.is_finite() {
+            v1_h * (1.0 - tan_ratio) / FLIGHT_MARGIN
         } else {
             f64::INFINITY
         };
@@ -342,12 +343,12 @@ impl FlightLimits {
             .signal_limit
             .min(2.0 * (ap.rotor_max - v1_h / 2.0))
             .max(1e-3);
-        let swing = swing_of(tilt, u2_max);
+        let follow = follow_of(tilt, u2_max);
         Self {
             elevation_acc,
             elevation_jerk: elevation_acc / (4.0 * rotor_lag + 0.1),
             travel_acc,
-            travel_jerk: travel_acc / (2.0 * (swing + 2.0 / ap.pitch_filter_omega)),
+            travel_jerk: travel_acc / (2.0 * follow),
         }
     }
 }
@@ -371,11 +372,13 @@ impl Gains {
     }
 }
 
-/// (tan θ_t, cos θ_t, tan θ_c) of the travel tilt θ_t, θ_c = θ_t · [`FLIGHT_PITCH_SHARE`] /
-/// [`FLIGHT_MARGIN`] the largest tilt planned for (see [`FlightLimits::derive`]).
+/// (tan θ_t, cos θ_t, tan θ_t / tan θ_c) of the travel tilt θ_t, θ_c = θ_t ·
+/// [`FLIGHT_PITCH_SHARE`] / [`FLIGHT_MARGIN`] the largest tilt planned for (see
+/// [`FlightLimits::derive`]; NaN for θ_t = 0, where no travel needs a tilt).
 fn tilt_trig(tilt: f64) -> (f64, f64, f64) {
     let combined = tilt * (FLIGHT_PITCH_SHARE / FLIGHT_MARGIN);
-    (tilt.tan(), tilt.cos(), combined.tan())
+    let tan = tilt.tan();
+    (tan, tilt.cos(), tan / combined.tan())
 }
 
 /// The time for the pitch to swing to `tilt` and stop at the differential `u2_max`
@@ -384,10 +387,22 @@ fn swing(model: &heli_sim::HeliParams, tilt: f64, u2_max: f64) -> f64 {
     2.0 * (tilt * model.j_pitch / (model.l_h * u2_max)).sqrt()
 }
 
+/// The time the pitch needs to follow a travel acceleration of tilt `tilt`: the θ* filter's
+/// lag behind a ramp (2/ω, ω = `pitch_filter_omega`) and then [`swing`].
+fn follow(
+    model: &heli_sim::HeliParams,
+    ap: &super::autopilot::AutopilotConfig,
+    tilt: f64,
+    u2_max: f64,
+) -> f64 {
+    swing(model, tilt, u2_max) + 2.0 / ap.pitch_filter_omega
+}
+
 /// [`FlightLimits::derive_at`] of one model, autopilot and rotor lag for a hover thrust that
 /// moves every period (the pilot's in-flight scaling): the same limits bit for bit, without
 /// the four libm calls per period while the pitch limit, not the rotors, bounds the tilt, and
-/// with the model's quotients and the pitch swing time (a division and a square root) kept.
+/// with the model's quotients and the pitch's [`follow`] time (divisions and a square root)
+/// kept.
 /// acos(x) is skipped where it surely exceeds the pitch limit (x at least 10⁻⁹ below
 /// cos(pitch limit): acos falls faster than 1 per unit there, far more than its rounding), and
 /// the last tilt's [`tilt_trig`] is kept.
@@ -402,8 +417,8 @@ pub struct HoverLimits {
     tilt: (u64, (f64, f64, f64)),
     /// [`FlightLimits::derive_with`]'s model quotients.
     gains: Gains,
-    /// The last (tilt, u2_max)'s bits with its pitch swing time.
-    swing: ((u64, u64), f64),
+    /// The last (tilt, u2_max)'s bits with its [`follow`] time.
+    follow: ((u64, u64), f64),
 }
 
 impl HoverLimits {
@@ -426,16 +441,16 @@ impl HoverLimits {
             acos_beyond,
             tilt: (f64::NAN.to_bits(), (f64::NAN, f64::NAN, f64::NAN)),
             gains: Gains::of(model),
-            swing: ((f64::NAN.to_bits(), f64::NAN.to_bits()), f64::NAN),
+            follow: ((f64::NAN.to_bits(), f64::NAN.to_bits()), f64::NAN),
         }
     }
 
     /// [`FlightLimits::derive_at`] for the hover thrust `hover`, N.
     pub fn at(&mut self, hover: f64) -> FlightLimits {
         let beyond = self.acos_beyond;
-        let model = &self.model;
+        let (model, ap) = (&self.model, &self.ap);
         let last = &mut self.tilt;
-        let last_swing = &mut self.swing;
+        let last_follow = &mut self.follow;
         FlightLimits::derive_with(
             &self.gains,
             &self.ap,
@@ -450,10 +465,10 @@ impl HoverLimits {
             },
             |tilt, u2_max| {
                 let key = (tilt.to_bits(), u2_max.to_bits());
-                if key != last_swing.0 {
-                    *last_swing = (key, swing(model, tilt, u2_max));
+                if key != last_follow.0 {
+                    *last_follow = (key, follow(model, ap, tilt, u2_max));
                 }
-                last_swing.1
+                last_follow.1
             },
         )
     }
