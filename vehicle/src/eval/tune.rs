@@ -3,11 +3,13 @@
 //! number of free gains, a held-out validation set reported beside.
 //!
 //! **Training set** ([`training_set`]), per profile: the nominal test under the paper's
-//! reference (ω_n = 5, unlimited) and under the flight reference; mass ×0.5 and ×2 (paper's
-//! reference) where feasible (hover thrust within 90 % of the rotors), mass ×2 also under the
-//! flight reference (it halves every loop gain while doubling the hover thrust, beyond the
-//! ×0.67 margin test; docs/control.md §8); the paper's disturbance test; the step sequence
-//! (sim/scenarios/extra/sequence.toml) and a seeded random 12-item mission (2 minutes, seed 11,
+//! reference (ω_n = 5, unlimited) and under the flight reference; mass ×0.5 and ×2 where
+//! feasible (hover thrust within 90 % of the rotors), under both references (mass ×2 halves
+//! every loop gain while doubling the hover thrust, beyond the ×0.67 margin test;
+//! docs/control.md §8); the paper's disturbance test and the step sequence
+//! (sim/scenarios/extra/sequence.toml), under both references (the four paper scenarios and
+//! the sequence under both references are the cells of the outcome classes docs/evaluation.md
+//! compares across seeds); a seeded random 12-item mission (2 minutes, seed 11,
 //! as [`random_sequence`]) under the flight reference; a light plant (Table 1's
 //! helicopter with the counterweight lightened to a hover thrust of 1.25 N, the kind of plant
 //! the Monte Carlo failures under `paper` were) under the flight reference; where the base
@@ -35,7 +37,8 @@
 //! **Validation set** ([`validation_set`]), never tuned on: 16 other feasible draws (seed
 //! 202; `montecarlo` reports seed 0), a
 //! seeded random 12-item sequence (elevation −5…25°, travel changes 30–120°, 10 s apart), the
-//! disturbance test and mass ×0.7 and ×1.4, all under the flight reference.
+//! disturbance test reversed (every step of the opposite sign, half a second later) and mass
+//! ×0.7 and ×1.4, all under the flight reference.
 //!
 //! **Search**, in the coordinates x ∈ [0, 1] of each free gain (its logarithm for log-scaled
 //! gains, else its value, normalised by its range): the starting point must be stable on the
@@ -58,7 +61,7 @@ use super::trim::{Margins, feasibility};
 use crate::control::reference::FLIGHT_PITCH_SHARE;
 use crate::control::registry::{self, ControllerKind, Gains};
 use crate::control::{FreeGain, Tunable};
-use heli_sim::{HeliParams, Profile, Scenario, SetStep};
+use heli_sim::{DisturbanceKind, HeliParams, Profile, Scenario, SetStep};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -209,6 +212,21 @@ fn light_plant(hover: f64) -> HeliParams {
     }
 }
 
+/// The validation set's disturbance test: the paper's (docs/simulator.md) with every step's
+/// sign reversed and half a second later, so the set holds none of the training's own.
+fn reversed_disturbance() -> anyhow::Result<Scenario> {
+    let mut s = Scenario::builtin("disturbance")?;
+    s.name = "disturbance-reversed".into();
+    for d in &mut s.disturbances {
+        d.t += 0.5;
+        match &mut d.kind {
+            DisturbanceKind::Acceleration { magnitude, .. }
+            | DisturbanceKind::Displacement { magnitude } => *magnitude = -*magnitude,
+        }
+    }
+    Ok(s)
+}
+
 fn sequence() -> anyhow::Result<Scenario> {
     Ok(Scenario::from_toml_str(include_str!(
         "../../../sim/scenarios/extra/sequence.toml"
@@ -255,17 +273,13 @@ pub fn training_set(profiles: &[Profile], gains: &Gains) -> anyhow::Result<Vec<C
             let s = Scenario::builtin(name)?;
             if feasible(&s.plant_params(&HeliParams::default()), p) {
                 out.push(Case::new(name, &s, p, Paper));
-                if name == "mass-double" {
-                    out.push(Case::new("mass-double+flight", &s, p, Flight));
-                }
+                out.push(Case::new(&format!("{name}+flight"), &s, p, Flight));
             }
         }
-        out.push(Case::new(
-            "disturbance",
-            &Scenario::builtin("disturbance")?,
-            p,
-            Paper,
-        ));
+        let disturbance = Scenario::builtin("disturbance")?;
+        out.push(Case::new("disturbance", &disturbance, p, Paper));
+        out.push(Case::new("disturbance+flight", &disturbance, p, Flight));
+        out.push(Case::new("sequence", &sequence()?, p, Paper));
         out.push(Case::new("sequence+flight", &sequence()?, p, Flight));
         out.push(Case::new(
             "mission+flight",
@@ -310,8 +324,8 @@ pub fn validation_set(profiles: &[Profile], gains: &Gains) -> anyhow::Result<Vec
             Flight,
         ));
         out.push(Case::new(
-            "disturbance+flight",
-            &Scenario::builtin("disturbance")?,
+            "disturbance-reversed+flight",
+            &reversed_disturbance()?,
             p,
             Flight,
         ));
@@ -647,7 +661,11 @@ mod tests {
             "paper/mass-double",
             "paper/mass-double+flight",
             "paper/disturbance",
+            "paper/disturbance+flight",
+            "paper/sequence",
             "paper/sequence+flight",
+            "paper/mass-half+flight",
+            "rig/mass-half+flight",
             "paper/light+flight",
             "paper/mission+flight",
             "paper/reverse-thrust",
