@@ -6,14 +6,16 @@
 # vehicle/gains/ablation/<variant>-<profile>-seed<S>.toml; scripts/seed-summary.py then
 # prints each variant's training and validation objectives (docs/control.md §4.4).
 #
-#   PER_GAIN [60]  SEEDS [1 2 3 4 5]  PROFILES [paper rig]  VARIANTS [full diagonal gravity constant free-tau]
-# (docs/control.md §4.6 was made with these, except `constant` under `rig`, not run)
+#   PER_GAIN [60]  SEEDS [1 2 3 4 5]  PROFILES [paper rig]  VARIANTS [full diagonal no-gravity constant free-tau]
+# (docs/control.md §4.6. The starts carry the cos ε gravity regressor since December 18, so
+# `full` is the default structure with it and `gravity` equals `full`; `full` is also what
+# scripts/tune-all.sh tunes first from the same start, so its it2 seeds are the same gains.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PER_GAIN=${PER_GAIN:-60}
 SEEDS=${SEEDS:-1 2 3 4 5}
 PROFILES=${PROFILES:-paper rig}
-VARIANTS=${VARIANTS:-full diagonal gravity constant free-tau}
+VARIANTS=${VARIANTS:-full diagonal no-gravity constant free-tau}
 dir=vehicle/gains/ablation
 mkdir -p "$dir"
 cargo build --release --bin heli-vehicle
