@@ -217,6 +217,9 @@ fn light_plant(hover: f64) -> HeliParams {
 fn reversed_disturbance() -> anyhow::Result<Scenario> {
     let mut s = Scenario::builtin("disturbance")?;
     s.name = "disturbance-reversed".into();
+    s.description = "The paper's disturbance test reversed: persistent −1 rad/s² steps on \
+                     travel at 2.5 s, elevation at 3.5 s, pitch at 4.5 s"
+        .into();
     for d in &mut s.disturbances {
         d.t += 0.5;
         match &mut d.kind {
@@ -681,15 +684,20 @@ mod tests {
         let rig_gains = Gains::tuned("rig").unwrap();
         assert!(!rig_gains.autopilot.reverse_thrust);
         let rig_cases = training_set(std::slice::from_ref(&rig), &rig_gains).unwrap();
-        assert!(rig_cases.iter().all(|c| !c.label.contains("reverse")));
+        assert!(rig_cases.iter().all(|c| !c.label.ends_with("/reverse-thrust")));
+        assert_eq!(rig_cases.len(), 29);
         assert!(light_plant(REVERSE_HOVER).gravity_torque() > 0.0);
         assert!(!labels.contains(&"rig/mass-double+flight"));
-        for p in ["paper", "rig"] {
+        // With the default gains (thrust reversal on) the rig's set holds the reverse-thrust
+        // plant too; with its own gains 29 runs (below).
+        for (p, runs) in [("paper", 32), ("rig", 30)] {
             let n = cases
                 .iter()
                 .filter(|c| c.label.starts_with(&format!("{p}/draw")))
                 .count();
             assert_eq!(n, DRAWS);
+            let all = cases.iter().filter(|c| c.label.starts_with(&format!("{p}/")));
+            assert_eq!(all.count(), runs, "{p}");
         }
         // Every draw is one `montecarlo` classifies as feasible (the rig's first feasible
         // draw of seed 101 is its 10th: an unclassified set would be mostly impossible plants).
@@ -702,6 +710,24 @@ mod tests {
         // Validation draws are other draws: other labels, and no plant of one set is a plant
         // of the other (the labels alone would differ for identical draws).
         let v = validation_set(&[paper], &gains).unwrap();
+        // Its disturbance test is the training one reversed: every step of the other sign,
+        // half a second later.
+        let reversed = v
+            .iter()
+            .find(|c| c.label == "paper/disturbance-reversed+flight")
+            .expect("the reversed disturbance test");
+        let training = Scenario::builtin("disturbance").unwrap();
+        assert_eq!(reversed.scenario.disturbances.len(), training.disturbances.len());
+        for (r, t) in reversed.scenario.disturbances.iter().zip(&training.disturbances) {
+            assert!((r.t - t.t - 0.5).abs() < 1e-12);
+            match (r.kind, t.kind) {
+                (
+                    DisturbanceKind::Acceleration { magnitude: a, .. },
+                    DisturbanceKind::Acceleration { magnitude: b, .. },
+                ) => assert!(a < 0.0 && (a + b).abs() < 1e-12),
+                other => panic!("{other:?}"),
+            }
+        }
         assert!(v.iter().all(|c| !labels.contains(&c.label.as_str())));
         let drawn = |c: &&Case| c.label.contains("draw");
         assert!(v.iter().filter(drawn).count() >= DRAWS);
