@@ -6,7 +6,9 @@
 //!
 //! Each iteration is one period along the nominal scenario's real trajectory: the loop
 //! starts afresh every 1000 periods (10 s), so transients and steady state are both in the
-//! average, and the rare restart (a few allocations) costs well under 0.1 % of a period.
+//! average; a restart clones a start built once and builds the controller anew (a few
+//! allocations: well under 0.1 % of the 1000 periods it begins; `lqr` also solves its
+//! Riccati equation, about 1 %).
 //! The plant-alone baseline replays the rotor commands `it2` gave on that trajectory, so the
 //! plant sees the same angles (trigonometry at exactly zero angle is faster and would
 //! flatter the plant).
@@ -42,6 +44,30 @@ fn gains(profile: &Profile) -> Gains {
     Gains::tuned(&profile.name).unwrap_or_default()
 }
 
+/// What an episode starts from, parsed and built once: the restarts inside a measurement
+/// only clone it (until December 24 they parsed the gains and the scenario anew, which added
+/// about 5 % to the per-period figure).
+struct Start {
+    kind: ControllerKind,
+    plant: SimPlant,
+    gains: Gains,
+    scenario: Scenario,
+}
+
+impl Start {
+    fn new(kind: ControllerKind, profile: &Profile) -> Self {
+        let scenario = Scenario::builtin("nominal").expect("built-in scenario");
+        let plant =
+            SimPlant::for_scenario(profile, &scenario, &HeliParams::default(), 0).expect("plant");
+        Self {
+            kind,
+            plant,
+            gains: gains_for_profile(&gains(profile), profile),
+            scenario,
+        }
+    }
+}
+
 /// The nominal scenario's closed loop, as `eval::run` sets it up, through the vehicle core's
 /// pilot path (`onboard::fly_period`: pilot tick and metrics).
 struct Episode {
@@ -51,15 +77,17 @@ struct Episode {
 }
 
 impl Episode {
-    fn new(controller: ControllerKind, profile: &Profile) -> Self {
-        let scenario = Scenario::builtin("nominal").expect("built-in scenario");
-        let mut plant =
-            SimPlant::for_scenario(profile, &scenario, &HeliParams::default(), 0).expect("plant");
+    fn new(start: &Start) -> Self {
+        let mut plant = start.plant.clone();
         let m = plant.measure();
-        let schedule = heli_vehicle::eval::run::schedule(&scenario);
-        let gains = gains_for_profile(&gains(profile), profile);
-        let flight = Scheduled::new(controller, gains, schedule, &m, scenario.duration)
-            .expect("controller builds");
+        let flight = Scheduled::new(
+            start.kind,
+            start.gains.clone(),
+            heli_vehicle::eval::run::schedule(&start.scenario),
+            &m,
+            start.scenario.duration,
+        )
+        .expect("controller builds");
         Self {
             plant,
             flight,
@@ -82,9 +110,9 @@ impl Episode {
 fn bench_profile(c: &mut Criterion, group: &str, profile: &Profile) {
     let mut g = c.benchmark_group(group);
     // Plant alone: replay it2's commands of one nominal run from the same start.
-    let mut rec = Episode::new(ControllerKind::It2, profile);
+    let mut rec = Episode::new(&Start::new(ControllerKind::It2, profile));
     let commands: Vec<(f64, f64)> = (0..TICKS).map(|_| rec.step()).collect();
-    let start = Episode::new(ControllerKind::It2, profile).plant;
+    let start = Start::new(ControllerKind::It2, profile).plant;
     let mut plant = start.clone();
     let mut k = 0;
     g.bench_function("plant", |b| {
@@ -100,11 +128,12 @@ fn bench_profile(c: &mut Criterion, group: &str, profile: &Profile) {
         })
     });
     for kind in ControllerKind::ALL {
-        let mut ep = Episode::new(kind, profile);
+        let start = Start::new(kind, profile);
+        let mut ep = Episode::new(&start);
         g.bench_function(BenchmarkId::new("closed_loop", kind.name()), |b| {
             b.iter(|| {
                 if ep.k == TICKS {
-                    ep = Episode::new(kind, profile);
+                    ep = Episode::new(&start);
                 }
                 black_box(ep.step())
             })
@@ -218,11 +247,12 @@ impl Vehicle {
 fn vehicle(c: &mut Criterion) {
     let profile = Profile::builtin("paper").expect("built-in profile");
     let mut g = c.benchmark_group("vehicle_paper");
-    let mut ep = Episode::new(ControllerKind::It2, &profile);
+    let start = Start::new(ControllerKind::It2, &profile);
+    let mut ep = Episode::new(&start);
     g.bench_function("pilot_path", |b| {
         b.iter(|| {
             if ep.k == TICKS {
-                ep = Episode::new(ControllerKind::It2, &profile);
+                ep = Episode::new(&start);
             }
             black_box(ep.step())
         })
