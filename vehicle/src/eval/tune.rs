@@ -684,7 +684,11 @@ mod tests {
         let rig_gains = Gains::tuned("rig").unwrap();
         assert!(!rig_gains.autopilot.reverse_thrust);
         let rig_cases = training_set(std::slice::from_ref(&rig), &rig_gains).unwrap();
-        assert!(rig_cases.iter().all(|c| !c.label.ends_with("/reverse-thrust")));
+        assert!(
+            rig_cases
+                .iter()
+                .all(|c| !c.label.ends_with("/reverse-thrust"))
+        );
         assert_eq!(rig_cases.len(), 29);
         assert!(light_plant(REVERSE_HOVER).gravity_torque() > 0.0);
         assert!(!labels.contains(&"rig/mass-double+flight"));
@@ -696,7 +700,9 @@ mod tests {
                 .filter(|c| c.label.starts_with(&format!("{p}/draw")))
                 .count();
             assert_eq!(n, DRAWS);
-            let all = cases.iter().filter(|c| c.label.starts_with(&format!("{p}/")));
+            let all = cases
+                .iter()
+                .filter(|c| c.label.starts_with(&format!("{p}/")));
             assert_eq!(all.count(), runs, "{p}");
         }
         // Every draw is one `montecarlo` classifies as feasible (the rig's first feasible
@@ -717,8 +723,16 @@ mod tests {
             .find(|c| c.label == "paper/disturbance-reversed+flight")
             .expect("the reversed disturbance test");
         let training = Scenario::builtin("disturbance").unwrap();
-        assert_eq!(reversed.scenario.disturbances.len(), training.disturbances.len());
-        for (r, t) in reversed.scenario.disturbances.iter().zip(&training.disturbances) {
+        assert_eq!(
+            reversed.scenario.disturbances.len(),
+            training.disturbances.len()
+        );
+        for (r, t) in reversed
+            .scenario
+            .disturbances
+            .iter()
+            .zip(&training.disturbances)
+        {
             assert!((r.t - t.t - 0.5).abs() < 1e-12);
             match (r.kind, t.kind) {
                 (
