@@ -4,7 +4,7 @@
 # variant of scripts/it2-variant.py, with the same seeds, from the same start
 # (vehicle/gains/seeds/<profile>-start.toml with the variant switched on). Writes
 # vehicle/gains/ablation/<variant>-<profile>-seed<S>.toml; scripts/seed-summary.py then
-# prints each variant's training and validation objectives (docs/control.md §4.4).
+# prints each variant's training and validation objectives (docs/control.md §4.6).
 #
 #   PER_GAIN [60]  SEEDS [1 2 3 4 5]  PROFILES [paper rig]  VARIANTS [full diagonal no-gravity constant free-tau]
 # (docs/control.md §4.6. The starts carry the cos ε gravity regressor since December 18, so

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Write a gains file whose `it2` (and with --t1 also `t1`) controller has one of the structure
-options of issue 7's ablation (docs/control.md §4.4) switched on, everything else unchanged.
+options of issue 7's ablation (docs/control.md §4.6) switched on, everything else unchanged.
 
 Variants:
   full      unchanged: the 25-weight rule table (the default)
