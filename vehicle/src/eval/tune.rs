@@ -217,8 +217,8 @@ fn light_plant(hover: f64) -> HeliParams {
 fn reversed_disturbance() -> anyhow::Result<Scenario> {
     let mut s = Scenario::builtin("disturbance")?;
     s.name = "disturbance-reversed".into();
-    s.description = "The paper's disturbance test reversed: persistent −1 rad/s² steps on \
-                     travel at 2.5 s, elevation at 3.5 s, pitch at 4.5 s"
+    s.description = "The paper's disturbance test with every step of the opposite sign and \
+                     half a second later"
         .into();
     for d in &mut s.disturbances {
         d.t += 0.5;
@@ -282,8 +282,9 @@ pub fn training_set(profiles: &[Profile], gains: &Gains) -> anyhow::Result<Vec<C
         let disturbance = Scenario::builtin("disturbance")?;
         out.push(Case::new("disturbance", &disturbance, p, Paper));
         out.push(Case::new("disturbance+flight", &disturbance, p, Flight));
-        out.push(Case::new("sequence", &sequence()?, p, Paper));
-        out.push(Case::new("sequence+flight", &sequence()?, p, Flight));
+        let steps = sequence()?;
+        out.push(Case::new("sequence", &steps, p, Paper));
+        out.push(Case::new("sequence+flight", &steps, p, Flight));
         out.push(Case::new(
             "mission+flight",
             &random_sequence(11, MISSION_ITEMS)?,
