@@ -32,7 +32,8 @@ struct Cli {
 enum Command {
     /// Fly scenarios × profiles × controllers and print the paper's Table 3 comparison
     Evaluate(evaluate::Args),
-    /// Tune one controller's free gains on the nominal scenario and write a gains file
+    /// Tune one controller's free gains on the training set (docs/control.md §8) and write a
+    /// gains file
     Tune(tune::Args),
     /// Robustness over randomly perturbed plants and disturbances, on all cores
     Montecarlo(montecarlo::Args),
