@@ -91,6 +91,9 @@ enum Command {
 
 /// `heli-sim`: parse the command line, run the subcommand, map errors to exit codes.
 pub fn main() -> ExitCode {
+    if let Some(refused) = heli_diag::cpu::guard("heli-sim") {
+        return refused;
+    }
     let cli = Cli::parse();
     heli_diag::init(&cli.log, heli_diag::LogLevel::Warn);
     heli_diag::exit_code("heli-sim", run(cli))

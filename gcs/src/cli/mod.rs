@@ -40,6 +40,9 @@ enum Top {
 /// exit codes (0 success, 1 failure or refusal, 2 usage by clap). Without a subcommand it
 /// opens the interactive view.
 pub fn main() -> ExitCode {
+    if let Some(refused) = heli_diag::cpu::guard("heli-gcs") {
+        return refused;
+    }
     let args = Cli::parse();
     // The live view owns the terminal: diagnostics there only when asked for (redirect
     // stderr to a file), everywhere else warnings and errors by default.

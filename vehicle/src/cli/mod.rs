@@ -48,6 +48,9 @@ enum Command {
 /// `heli-vehicle`: parse the command line, run the subcommand, map errors to exit codes
 /// (0 success, 1 failure, 2 usage by clap).
 pub fn main() -> ExitCode {
+    if let Some(refused) = heli_diag::cpu::guard("heli-vehicle") {
+        return refused;
+    }
     let cli = Cli::parse();
     heli_diag::init(&cli.log, heli_diag::LogLevel::Info);
     let result = match cli.command {

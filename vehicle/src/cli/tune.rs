@@ -19,7 +19,8 @@ pub struct Args {
     /// Controller whose free gains are tuned
     #[arg(long, value_name = "C")]
     pub controller: ControllerKind,
-    /// Profile(s) the training and validation sets are flown under; objectives are summed
+    /// Profile(s) the training and validation sets are flown under (repeatable): the objective is
+    /// one weighted mean over every profile's training cases
     #[arg(long = "profile", value_name = "P", default_value = "paper")]
     pub profiles: Vec<String>,
     /// Evaluations of the objective to spend (the starting point counts)

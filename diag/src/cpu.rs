@@ -1,0 +1,188 @@
+//! The instructions a binary was compiled for against the CPU it runs on.
+//!
+//! The workspace compiles for the building machine's CPU (`.cargo/config.toml`). A binary
+//! copied to another machine, or a `target/` directory reused after the machine's (virtual)
+//! CPU changed (cargo's fingerprint records `target-cpu=native`, not the CPU it meant), would
+//! die of `SIGILL` at the first instruction the CPU lacks, which may be deep in a flight (the
+//! SHA instructions of a signed link, say). Every binary checks first, and refuses to start with
+//! a message that names the instructions and the remedy.
+//!
+//! The CPU's extensions are read from the flags of `/proc/cpuinfo` (what the kernel enables;
+//! `std::arch::is_x86_feature_detected!` cannot say: it answers `true` for every extension the
+//! binary was compiled with). Without that file (not Linux) there is no check. Only extensions
+//! beyond those the check itself is compiled with are caught: a binary that uses AVX (VEX)
+//! encodings anywhere may already use them here.
+
+/// The x86-64 extensions checked: the `target_feature` name and the `/proc/cpuinfo` flag.
+#[cfg(target_arch = "x86_64")]
+const CHECKED: [(&str, &str); 22] = [
+    ("sse3", "pni"),
+    ("ssse3", "ssse3"),
+    ("sse4.1", "sse4_1"),
+    ("sse4.2", "sse4_2"),
+    ("popcnt", "popcnt"),
+    ("pclmulqdq", "pclmulqdq"),
+    ("aes", "aes"),
+    ("avx", "avx"),
+    ("avx2", "avx2"),
+    ("fma", "fma"),
+    ("f16c", "f16c"),
+    ("bmi1", "bmi1"),
+    ("bmi2", "bmi2"),
+    ("lzcnt", "abm"),
+    ("movbe", "movbe"),
+    ("adx", "adx"),
+    ("sha", "sha_ni"),
+    ("avx512f", "avx512f"),
+    ("avx512cd", "avx512cd"),
+    ("avx512bw", "avx512bw"),
+    ("avx512dq", "avx512dq"),
+    ("avx512vl", "avx512vl"),
+];
+
+/// Whether this binary was compiled to use each of [`CHECKED`] (in its order).
+#[cfg(target_arch = "x86_64")]
+fn compiled_for() -> [bool; 22] {
+    macro_rules! enabled {
+        ($($feature:tt),* $(,)?) => { [$(cfg!(target_feature = $feature)),*] };
+    }
+    enabled!(
+        "sse3",
+        "ssse3",
+        "sse4.1",
+        "sse4.2",
+        "popcnt",
+        "pclmulqdq",
+        "aes",
+        "avx",
+        "avx2",
+        "fma",
+        "f16c",
+        "bmi1",
+        "bmi2",
+        "lzcnt",
+        "movbe",
+        "adx",
+        "sha",
+        "avx512f",
+        "avx512cd",
+        "avx512bw",
+        "avx512dq",
+        "avx512vl",
+    )
+}
+
+/// The extensions named in `compiled` (`target_feature` names) whose flag is missing from the
+/// first `flags` line of `cpuinfo` (the text of `/proc/cpuinfo`); none when it has no such line.
+pub fn missing<'a>(compiled: &[&'a str], cpuinfo: &str) -> Vec<&'a str> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let Some(flags) = cpuinfo
+            .lines()
+            .find_map(|l| l.strip_prefix("flags").map(|r| r.trim_start()))
+            .and_then(|r| r.strip_prefix(':'))
+        else {
+            return Vec::new();
+        };
+        let has = |flag: &str| flags.split_whitespace().any(|f| f == flag);
+        compiled
+            .iter()
+            .copied()
+            .filter(|feature| {
+                CHECKED
+                    .iter()
+                    .find(|(name, _)| name == feature)
+                    .is_some_and(|(_, flag)| !has(flag))
+            })
+            .collect()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (compiled, cpuinfo);
+        Vec::new()
+    }
+}
+
+/// The extensions this binary was compiled for that this CPU lacks (empty: fine, or nothing to
+/// check against).
+pub fn missing_here() -> Vec<&'static str> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let compiled: Vec<&str> = CHECKED
+            .iter()
+            .zip(compiled_for())
+            .filter_map(|((name, _), on)| on.then_some(*name))
+            .collect();
+        match std::fs::read_to_string("/proc/cpuinfo") {
+            Ok(text) => missing(&compiled, &text),
+            Err(_) => Vec::new(),
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        Vec::new()
+    }
+}
+
+/// The refusal for the `missing` extensions (empty: none).
+pub fn refusal(program: &str, missing: &[&str]) -> Option<String> {
+    (!missing.is_empty()).then(|| {
+        format!(
+            "{program}: error: this binary was compiled for a CPU with {} and this CPU has \
+             not: rebuild it here (`cargo clean && cargo build --release`; .cargo/config.toml \
+             compiles for the building machine's CPU), or build a portable one with \
+             RUSTFLAGS=\"-C target-cpu=x86-64\"",
+            missing.join(", ")
+        )
+    })
+}
+
+/// Refuse to start on a CPU without the instructions this binary was compiled for: prints
+/// [`refusal`] on stderr and returns the failure status; `None`: run on.
+pub fn guard(program: &str) -> Option<std::process::ExitCode> {
+    let message = refusal(program, &missing_here())?;
+    eprintln!("{message}");
+    Some(std::process::ExitCode::FAILURE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_building_machine_has_what_it_compiled_for() {
+        // Tests run where they were built: nothing may be missing.
+        assert_eq!(missing_here(), Vec::<&str>::new());
+        assert_eq!(guard("test"), None);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn missing_extensions_are_read_from_the_cpu_flags() {
+        let zen2 = "processor\t: 0\nflags\t\t: fpu sse sse2 pni ssse3 fma sse4_1 sse4_2 popcnt \
+                    aes avx f16c abm bmi1 avx2 bmi2 adx sha_ni\nbugs\t\t: sysret_ss_attrs\n";
+        let compiled = ["avx2", "fma", "sha", "lzcnt", "avx512f", "avx512vl"];
+        assert_eq!(missing(&compiled, zen2), ["avx512f", "avx512vl"]);
+        let without_sha = zen2.replace(" sha_ni", "");
+        assert_eq!(
+            missing(&compiled, &without_sha),
+            ["sha", "avx512f", "avx512vl"]
+        );
+        // No flags line (another kernel, an emulator): nothing to check against.
+        assert_eq!(missing(&compiled, "processor\t: 0\n"), Vec::<&str>::new());
+        // An extension the table does not know is not guessed at.
+        assert_eq!(missing(&["avx10"], zen2), Vec::<&str>::new());
+    }
+
+    #[test]
+    fn a_missing_extension_is_named_with_the_remedy() {
+        assert_eq!(refusal("heli-sim", &[]), None);
+        let m = refusal("heli-sim", &["avx2", "sha"]).unwrap_or_default();
+        assert!(m.starts_with("heli-sim: error:"), "{m}");
+        assert!(m.contains("avx2, sha"), "{m}");
+        assert!(
+            m.contains("cargo clean") && m.contains("target-cpu=x86-64"),
+            "{m}"
+        );
+    }
+}
