@@ -9,17 +9,29 @@
 //!
 //! The CPU's extensions are read from the flags of `/proc/cpuinfo` (what the kernel enables;
 //! `std::arch::is_x86_feature_detected!` cannot say: it answers `true` for every extension the
-//! binary was compiled with). Without that file (not Linux) there is no check. Only extensions
-//! beyond those the check itself is compiled with are caught: a binary that uses AVX (VEX)
-//! encodings anywhere may already use them here.
+//! binary was compiled with). Without that file (not Linux) there is no check, and only the
+//! extensions listed here are checked. The check is itself compiled for the building CPU:
+//! on a CPU without AVX a binary built for AVX may die in it before it can say why.
 
-/// The x86-64 extensions checked: the `target_feature` name and the `/proc/cpuinfo` flag.
+/// The x86-64 extensions checked, each as (`target_feature` name, `/proc/cpuinfo` flag,
+/// whether this binary was compiled to use it): one list, so the three cannot drift apart.
+/// Extensions LLVM may emit on its own when enabled; left out are those that compiled code
+/// uses only through intrinsics (xsave, rdrand, …) and those recent kernels alone name
+/// (avx512fp16, avxvnni, sha512), which would be refused wrongly under an older kernel.
 #[cfg(target_arch = "x86_64")]
-const CHECKED: [(&str, &str); 22] = [
+macro_rules! checked {
+    ($(($feature:tt, $flag:literal)),* $(,)?) => {
+        [$(($feature, $flag, cfg!(target_feature = $feature))),*]
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+const CHECKED: [(&str, &str, bool); 34] = checked!(
     ("sse3", "pni"),
     ("ssse3", "ssse3"),
     ("sse4.1", "sse4_1"),
     ("sse4.2", "sse4_2"),
+    ("cmpxchg16b", "cx16"),
     ("popcnt", "popcnt"),
     ("pclmulqdq", "pclmulqdq"),
     ("aes", "aes"),
@@ -33,55 +45,33 @@ const CHECKED: [(&str, &str); 22] = [
     ("movbe", "movbe"),
     ("adx", "adx"),
     ("sha", "sha_ni"),
+    ("gfni", "gfni"),
+    ("vaes", "vaes"),
+    ("vpclmulqdq", "vpclmulqdq"),
     ("avx512f", "avx512f"),
     ("avx512cd", "avx512cd"),
     ("avx512bw", "avx512bw"),
     ("avx512dq", "avx512dq"),
     ("avx512vl", "avx512vl"),
-];
-
-/// Whether this binary was compiled to use each of [`CHECKED`] (in its order).
-#[cfg(target_arch = "x86_64")]
-fn compiled_for() -> [bool; 22] {
-    macro_rules! enabled {
-        ($($feature:tt),* $(,)?) => { [$(cfg!(target_feature = $feature)),*] };
-    }
-    enabled!(
-        "sse3",
-        "ssse3",
-        "sse4.1",
-        "sse4.2",
-        "popcnt",
-        "pclmulqdq",
-        "aes",
-        "avx",
-        "avx2",
-        "fma",
-        "f16c",
-        "bmi1",
-        "bmi2",
-        "lzcnt",
-        "movbe",
-        "adx",
-        "sha",
-        "avx512f",
-        "avx512cd",
-        "avx512bw",
-        "avx512dq",
-        "avx512vl",
-    )
-}
+    ("avx512ifma", "avx512ifma"),
+    ("avx512vbmi", "avx512vbmi"),
+    ("avx512vbmi2", "avx512_vbmi2"),
+    ("avx512vnni", "avx512_vnni"),
+    ("avx512bitalg", "avx512_bitalg"),
+    ("avx512vpopcntdq", "avx512_vpopcntdq"),
+    ("avx512bf16", "avx512_bf16"),
+    ("avx512vp2intersect", "avx512_vp2intersect"),
+);
 
 /// The extensions named in `compiled` (`target_feature` names) whose flag is missing from the
 /// first `flags` line of `cpuinfo` (the text of `/proc/cpuinfo`); none when it has no such line.
 pub fn missing<'a>(compiled: &[&'a str], cpuinfo: &str) -> Vec<&'a str> {
     #[cfg(target_arch = "x86_64")]
     {
-        let Some(flags) = cpuinfo
-            .lines()
-            .find_map(|l| l.strip_prefix("flags").map(|r| r.trim_start()))
-            .and_then(|r| r.strip_prefix(':'))
-        else {
+        let Some(flags) = cpuinfo.lines().find_map(|l| {
+            let (key, value) = l.split_once(':')?;
+            (key.trim() == "flags").then_some(value)
+        }) else {
             return Vec::new();
         };
         let has = |flag: &str| flags.split_whitespace().any(|f| f == flag);
@@ -91,8 +81,8 @@ pub fn missing<'a>(compiled: &[&'a str], cpuinfo: &str) -> Vec<&'a str> {
             .filter(|feature| {
                 CHECKED
                     .iter()
-                    .find(|(name, _)| name == feature)
-                    .is_some_and(|(_, flag)| !has(flag))
+                    .find(|(name, _, _)| name == feature)
+                    .is_some_and(|(_, flag, _)| !has(flag))
             })
             .collect()
     }
@@ -110,8 +100,7 @@ pub fn missing_here() -> Vec<&'static str> {
     {
         let compiled: Vec<&str> = CHECKED
             .iter()
-            .zip(compiled_for())
-            .filter_map(|((name, _), on)| on.then_some(*name))
+            .filter_map(|&(name, _, on)| on.then_some(name))
             .collect();
         match std::fs::read_to_string("/proc/cpuinfo") {
             Ok(text) => missing(&compiled, &text),
@@ -128,10 +117,11 @@ pub fn missing_here() -> Vec<&'static str> {
 pub fn refusal(program: &str, missing: &[&str]) -> Option<String> {
     (!missing.is_empty()).then(|| {
         format!(
-            "{program}: error: this binary was compiled for a CPU with {} and this CPU has \
-             not: rebuild it here (`cargo clean && cargo build --release`; .cargo/config.toml \
+            "{program}: error: this binary was compiled for a CPU with {} and this CPU lacks \
+             them: rebuild it here (`cargo clean && cargo build --release`; .cargo/config.toml \
              compiles for the building machine's CPU), or build a portable one with \
-             RUSTFLAGS=\"-C target-cpu=x86-64\"",
+             RUSTFLAGS=\"-C target-cpu=x86-64\" cargo build --release --target-dir \
+             target/portable",
             missing.join(", ")
         )
     })
@@ -159,8 +149,14 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn missing_extensions_are_read_from_the_cpu_flags() {
-        let zen2 = "processor\t: 0\nflags\t\t: fpu sse sse2 pni ssse3 fma sse4_1 sse4_2 popcnt \
-                    aes avx f16c abm bmi1 avx2 bmi2 adx sha_ni\nbugs\t\t: sysret_ss_attrs\n";
+        let flags = "fpu sse sse2 pni ssse3 fma sse4_1 sse4_2 popcnt aes avx f16c abm bmi1 \
+                     avx2 bmi2 adx sha_ni";
+        // Two processors, and Intel's "vmx flags" line (which is not the flags line).
+        let zen2 = format!(
+            "processor\t: 0\nvmx flags\t: vnmi avx512f\nflags\t\t: {flags}\nbugs\t\t: \
+             sysret_ss_attrs\n\nprocessor\t: 1\nflags\t\t: {flags}\n"
+        );
+        let zen2 = zen2.as_str();
         let compiled = ["avx2", "fma", "sha", "lzcnt", "avx512f", "avx512vl"];
         assert_eq!(missing(&compiled, zen2), ["avx512f", "avx512vl"]);
         let without_sha = zen2.replace(" sha_ni", "");
