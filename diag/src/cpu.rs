@@ -4,8 +4,8 @@
 //! copied to another machine, or a `target/` directory reused after the machine's (virtual)
 //! CPU changed (cargo's fingerprint records `target-cpu=native`, not the CPU it meant), would
 //! die of `SIGILL` at the first instruction the CPU lacks, which may be deep in a flight (the
-//! SHA instructions of a signed link, say). Every binary checks first, and refuses to start with
-//! a message that names the instructions and the remedy.
+//! SHA instructions of a signed link, say). `heli-vehicle`, `heli-sim` and `heli-gcs` check
+//! first and refuse to start with a message that names the instructions and the remedy.
 //!
 //! The CPU's extensions are read from the flags of `/proc/cpuinfo` (what the kernel enables;
 //! `std::arch::is_x86_feature_detected!` cannot say: it answers `true` for every extension the

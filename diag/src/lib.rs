@@ -6,8 +6,9 @@
 //! binary's default. An invalid `RUST_LOG` is reported once on stderr and ignored, so a typo
 //! cannot silence the diagnostics of a flight. stdout stays free for the programs' output
 //! (CSV, JSON lines, the terminal view). [`exit_code`] is the binaries' one way to end:
-//! the error on stderr, the exit status from the outcome. [`cpu::guard`] runs first in each:
-//! a binary compiled for instructions this CPU lacks refuses to start rather than die of SIGILL.
+//! the error on stderr, the exit status from the outcome. [`cpu::guard`] runs first in each
+//! of the three: a binary compiled for instructions this CPU lacks refuses to start rather than
+//! die of SIGILL.
 
 pub mod cpu;
 
