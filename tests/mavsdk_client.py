@@ -160,6 +160,9 @@ def scenario_modes(system, tel):
     emit("mission_progress", wait_for(lambda: progress and progress[-1] == (2, 3), 3.0),
          value=progress[-4:])
     time.sleep(1.0)  # HEARTBEAT is 1 Hz: the test's ground station sees MISSION
+    # The time before the request: `call` stamps a step when MAVSDK returns, after the ACK, and a
+    # HEARTBEAT in LAND may reach the test's ground station before that.
+    emit("land_sent", True)
     call("land", lambda: str(action.land()))
     time.sleep(2.0)  # and LAND
     call("disarm", lambda: str(action.disarm()))

@@ -149,8 +149,9 @@ def test_mavsdk_arms_flies_offboard_set_points_and_its_hold_is_refused(vehicle, 
             witness.stop.set()
             witness.thread.join(timeout=5)
     assert s["mission_upload"]["ok"] and s["arm"]["ok"] and s["armed_seen"]["ok"], s
-    # From the arm to MAVSDK's land(): armed the whole time, never LAND or STANDBY.
-    flown = witness.modes(s["armed_seen"]["t"] + 0.3, s["land"]["t"])
+    # From the arm to MAVSDK's land() (the time it was sent: a HEARTBEAT in LAND may arrive
+    # before land() returns): armed the whole time, never LAND or STANDBY.
+    flown = witness.modes(s["armed_seen"]["t"] + 0.3, s["land_sent"]["t"])
     assert flown and all(armed for _, armed in flown), flown
     assert not {LAND, STANDBY} & {mode for mode, _ in flown}, flown
     # hold(), offboard.start(), start_mission(): DENIED, and the vehicle stays in HOLD.
@@ -168,11 +169,11 @@ def test_mavsdk_arms_flies_offboard_set_points_and_its_hold_is_refused(vehicle, 
     assert flown_to["roll_deg"] > 5.0 and flown_to["yaw_deg"] > 10.0, flown_to
     # MISSION_START through MAVSDK flies the uploaded mission; land() is NAV_LAND → LAND.
     assert s["mission_start_command"]["value"] == mav.MAV_RESULT_ACCEPTED
-    in_mission = witness.modes(s["mission_start_command"]["t"] + 0.3, s["land"]["t"])
+    in_mission = witness.modes(s["mission_start_command"]["t"] + 0.3, s["land_sent"]["t"])
     assert in_mission and {mode for mode, _ in in_mission} == {MISSION}, in_mission
     # mission_raw.set_current_mission_item: the vehicle jumps, MAVSDK's progress follows.
     assert s["mission_set_current"]["ok"], s["mission_set_current"]
     assert s["mission_progress"]["ok"], s["mission_progress"]
     assert s["land"]["ok"], s["land"]
-    assert LAND in {mode for mode, _ in witness.modes(s["land"]["t"], s["done"]["t"] + 1.0)}
+    assert LAND in {mode for mode, _ in witness.modes(s["land_sent"]["t"], s["done"]["t"] + 1.0)}
     assert s["disarm"]["ok"], s["disarm"]
