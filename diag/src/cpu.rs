@@ -63,53 +63,46 @@ const CHECKED: [(&str, &str, bool); 34] = checked!(
     ("avx512vp2intersect", "avx512_vp2intersect"),
 );
 
+/// Elsewhere nothing is checked.
+#[cfg(not(target_arch = "x86_64"))]
+const CHECKED: [(&str, &str, bool); 0] = [];
+
 /// The extensions named in `compiled` (`target_feature` names) whose flag is missing from the
 /// first `flags` line of `cpuinfo` (the text of `/proc/cpuinfo`); none when it has no such line.
 pub fn missing<'a>(compiled: &[&'a str], cpuinfo: &str) -> Vec<&'a str> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        let Some(flags) = cpuinfo.lines().find_map(|l| {
-            let (key, value) = l.split_once(':')?;
-            (key.trim() == "flags").then_some(value)
-        }) else {
-            return Vec::new();
-        };
-        let has = |flag: &str| flags.split_whitespace().any(|f| f == flag);
-        compiled
-            .iter()
-            .copied()
-            .filter(|feature| {
-                CHECKED
-                    .iter()
-                    .find(|(name, _, _)| name == feature)
-                    .is_some_and(|(_, flag, _)| !has(flag))
-            })
-            .collect()
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = (compiled, cpuinfo);
-        Vec::new()
-    }
+    let Some(flags) = cpuinfo.lines().find_map(|l| {
+        let (key, value) = l.split_once(':')?;
+        (key.trim() == "flags").then_some(value)
+    }) else {
+        return Vec::new();
+    };
+    let has = |flag: &str| flags.split_whitespace().any(|f| f == flag);
+    compiled
+        .iter()
+        .copied()
+        .filter(|feature| {
+            CHECKED
+                .iter()
+                .find(|(name, _, _)| name == feature)
+                .is_some_and(|(_, flag, _)| !has(flag))
+        })
+        .collect()
 }
 
 /// The extensions this binary was compiled for that this CPU lacks (empty: fine, or nothing to
 /// check against).
 pub fn missing_here() -> Vec<&'static str> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        let compiled: Vec<&str> = CHECKED
-            .iter()
-            .filter_map(|&(name, _, on)| on.then_some(name))
-            .collect();
-        match std::fs::read_to_string("/proc/cpuinfo") {
-            Ok(text) => missing(&compiled, &text),
-            Err(_) => Vec::new(),
-        }
+    let compiled: Vec<&str> = CHECKED
+        .iter()
+        .filter_map(|&(name, _, on)| on.then_some(name))
+        .collect();
+    // A portable build uses none of them: nothing to read.
+    if compiled.is_empty() {
+        return compiled;
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        Vec::new()
+    match std::fs::read_to_string("/proc/cpuinfo") {
+        Ok(text) => missing(&compiled, &text),
+        Err(_) => Vec::new(),
     }
 }
 
