@@ -52,16 +52,13 @@ def unavailable_reason():
 
 
 def require_netns():
-    """Fail loudly where namespaces are unavailable; skip (loudly) only with
-    HELI_ALLOW_NO_NETNS=1."""
+    """Fail loudly where namespaces are unavailable (never skip: a skipped test would pass)."""
     reason = unavailable_reason()
     if reason is None:
         return
-    msg = f"NETEM TESTS NOT RUN: network namespaces unavailable: {reason}"
-    if os.environ.get("HELI_ALLOW_NO_NETNS") == "1":
-        pytest.skip(msg + " (HELI_ALLOW_NO_NETNS=1)")
-    pytest.fail(msg + " (the netem tests need root and iproute2 + iptables; "
-                "HELI_ALLOW_NO_NETNS=1 turns this into a skip)")
+    pytest.fail(f"NETEM TESTS NOT RUN: network namespaces unavailable: {reason} (the netem "
+                "tests need root and iproute2 + iptables; `tests/run.sh -k 'not netem'` runs "
+                "the rest)")
 
 
 class Netns:

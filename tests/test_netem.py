@@ -6,8 +6,7 @@ must either complete or leave the old data intact, never neither; telemetry and 
 keep flowing; a cut link triggers the GCS-loss failsafe on the vehicle clock and heartbeats
 come back when it is restored.
 
-Where namespaces cannot be made the module fails with one message (HELI_ALLOW_NO_NETNS=1
-turns that into a loud skip). Figures are printed (`-s`) and recorded in docs/reliability.md.
+Where namespaces cannot be made the module fails with one message; it is never skipped. Figures are printed (`-s`) and recorded in docs/reliability.md.
 """
 
 import math
