@@ -10,7 +10,8 @@
 //! - `profile`: `paper` and `rig` ([`Profile`]); `scenario`: the paper's four tests
 //!   ([`Scenario`]).
 //! - `simulator`: the stepped plant with rotors, stops, disturbances and sensors
-//!   ([`Simulator`]).
+//!   ([`Simulator`]); `lanes`: several simulators stepped four to a vector, the same
+//!   results ([`step_lanes`]).
 //! - [`serve`]: the simulator behind a MAVLink HIL link, in lockstep, with injected faults
 //!   (behind `heli-sim serve`).
 //! - [`replay`]: the open-loop replay of logged rotor commands behind `heli-sim replay`.
@@ -21,6 +22,7 @@
 
 mod cli;
 mod error;
+mod lanes;
 pub mod model;
 mod params;
 mod profile;
@@ -32,6 +34,7 @@ mod toml_io;
 
 pub use cli::main;
 pub use error::SimError;
+pub use lanes::{LANES, step_lanes};
 pub use model::{Inputs, State};
 pub use params::HeliParams;
 pub use profile::{Profile, RotorConfig, SensorConfig, Stops};

@@ -50,12 +50,12 @@ pub fn derivative(p: &HeliParams, x: &State, u: &Inputs) -> State {
 /// dropped Taylor terms, δ⁸/8! and δ⁹/9!, are below 3·10⁻¹⁷: under one rounding of a value
 /// of order 1. A stage moves an angle by h/2 · rate, so at 1 kHz physics this covers rates up
 /// to 31 rad/s, far beyond flight; faster stages fall back to libm.
-const SMALL_ANGLE: f64 = 1.0 / 32.0;
+pub(crate) const SMALL_ANGLE: f64 = 1.0 / 32.0;
 
 /// Below this increment, rad, the series stop at δ⁵ and δ⁴: the first dropped terms, δ⁶/6!
 /// and δ⁷/7!, are below 5·10⁻¹⁸ at 1/256 rad (a twentieth of a rounding of 1). At 1 kHz
 /// physics that covers stage rates up to 7.8 rad/s: nearly every stage of a flight.
-const TINY_ANGLE: f64 = 1.0 / 256.0;
+pub(crate) const TINY_ANGLE: f64 = 1.0 / 256.0;
 
 /// Below this increment, rad, the trigonometry an RK4 stage uses only itself (cos ε of
 /// stages 2–4, sin θ and cos θ of stage 2: not carried to the next step) takes the angle-sum
@@ -63,7 +63,7 @@ const TINY_ANGLE: f64 = 1.0 / 256.0;
 /// the step's rates times h/3 · (G/J_ε or a_ε u1 or a_ψ u1) (≈ 10⁻³ at 1 kHz) and the angles
 /// even less: under 10⁻¹⁶, a rounding of the state. At 1 kHz physics this covers rates up to
 /// about 1 rad/s (2 rad/s for stages 2 and 3).
-const STAGE_ANGLE: f64 = 1.0 / 1024.0;
+pub(crate) const STAGE_ANGLE: f64 = 1.0 / 1024.0;
 
 /// sin and cos of a + δ for an RK4 stage, given those of a: the short series of
 /// [`STAGE_ANGLE`] when |δ| is below it, else as [`small_shift`], else libm on `a + δ`.
@@ -77,17 +77,22 @@ fn stage_sin_cos(sc: (f64, f64), a: f64, d: f64) -> (f64, f64) {
     }
 }
 
+/// The Taylor coefficients of sin δ (S) and cos δ (C) the series use.
+pub(crate) mod series {
+    pub const S3: f64 = -1.0 / 6.0;
+    pub const S5: f64 = 1.0 / 120.0;
+    pub const S7: f64 = -1.0 / 5040.0;
+    pub const C2: f64 = -0.5;
+    pub const C4: f64 = 1.0 / 24.0;
+    pub const C6: f64 = -1.0 / 720.0;
+}
+
 /// sin and cos of a small angle δ (|δ| ≤ [`SMALL_ANGLE`]) by their Taylor series to δ⁷ and δ⁶
 /// (Horner form, multiplications only); to δ⁵ and δ⁴ when |δ| ≤ [`TINY_ANGLE`]; `None` for
 /// a larger (or NaN) δ.
 #[inline(always)]
 fn small_sin_cos(d: f64) -> Option<(f64, f64)> {
-    const S3: f64 = -1.0 / 6.0;
-    const S5: f64 = 1.0 / 120.0;
-    const S7: f64 = -1.0 / 5040.0;
-    const C2: f64 = -0.5;
-    const C4: f64 = 1.0 / 24.0;
-    const C6: f64 = -1.0 / 720.0;
+    use series::{C2, C4, C6, S3, S5, S7};
     let d2 = d * d;
     // The common case first: one comparison on the way to the short series.
     let a = d.abs();
@@ -129,6 +134,11 @@ pub struct Model {
 }
 
 impl Model {
+    /// a_g, a_ε, a_θ, a_ψ (for the packed step of [`crate::lanes`]).
+    pub(crate) fn coefficients(&self) -> [f64; 4] {
+        [self.gravity, self.elevation, self.pitch, self.travel]
+    }
+
     /// Fold the coefficients of `p`.
     pub fn new(p: &HeliParams) -> Self {
         Self {

@@ -82,6 +82,35 @@ pub struct Simulator {
     carried: Option<(Trig, u32)>,
 }
 
+/// One step in progress: what its sub-steps share and where they are.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Sweep {
+    /// Sub-steps and their length, s.
+    pub n: u64,
+    pub h: f64,
+    /// The rotor-lag weights ([`Simulator::lag_weights`]).
+    pub lag: Option<(f64, f64)>,
+    /// The rotor command held, within the limits, N.
+    pub target: (f64, f64),
+    /// The step's start time, s.
+    pub t0: f64,
+    /// The state and its sine and cosine of ε and θ.
+    pub x: State,
+    pub trig: Trig,
+    /// Sub-steps `trig` was carried over before this step.
+    pub carried: u32,
+    /// The sub-step from which `trig` was given afresh by libm, if any.
+    pub fresh_from: Option<u64>,
+    /// The acceleration disturbances summed, rad/s², and until when they hold, s.
+    pub accel: [f64; 3],
+    pub accel_until: f64,
+    /// A displacement disturbance is still to be applied.
+    pub pending: bool,
+    /// The next sub-step's index as a float (exact: n ≤ MAX_SUBSTEPS < 2⁵³), counted rather
+    /// than converted from the integer (five instructions without AVX-512).
+    pub fi: f64,
+}
+
 /// What a step of one length needs that depends only on that length.
 #[derive(Debug, Clone, Copy)]
 struct Period {
@@ -172,73 +201,114 @@ impl Simulator {
     /// [`Simulator::step`], but a `dt` that is not finite and > 0, or that would need more
     /// than [`MAX_SUBSTEPS`] sub-steps, is an error.
     pub fn try_step(&mut self, front: f64, back: f64, dt: f64) -> Result<(), SimError> {
+        let mut sweep = self.begin_step(front, back, dt)?;
+        for i in 0..sweep.n {
+            self.substep(&mut sweep, i);
+        }
+        self.end_step(sweep, dt);
+        Ok(())
+    }
+
+    /// The start of a step of `dt` seconds with the rotor commands `front`, `back`: what its
+    /// sub-steps share ([`Sweep`]).
+    #[inline(always)]
+    pub(crate) fn begin_step(&mut self, front: f64, back: f64, dt: f64) -> Result<Sweep, SimError> {
         let Period { n, h, lag } = self.period(dt)?;
         let command = (self.sanitise(front), self.sanitise(back));
-        // The command held over the step, within the rotor limits (once, not per sub-step).
-        let target = (self.limit(command.0), self.limit(command.1));
-        let t0 = self.t;
         // sin/cos of ε and θ, carried from sub-step to sub-step by the integrator, and from
         // step to step: libm again only every REANCHOR_SUBSTEPS sub-steps, or after a
         // displacement or a stop moved an angle.
-        let (mut trig, carried) = match self.carried.take() {
+        let (trig, carried) = match self.carried.take() {
             Some((trig, k)) if k < REANCHOR_SUBSTEPS => (trig, k),
             _ => (Trig::of(&self.state), 0),
         };
-        // Sub-steps carried at the end: `carried + n`, or fewer after a re-anchor at sub-step i
-        // (counted once, after the loop, to keep the loop's registers free).
-        let mut fresh_from = None;
-        // The acceleration disturbances are piecewise constant: summed again only when a
-        // sub-step reaches one's start or end (same values as summing every sub-step).
-        let mut accel = [0.0; 3];
-        let mut accel_until = f64::NEG_INFINITY;
-        let pending = self
-            .disturbances
-            .iter()
-            .any(|s| !s.applied && matches!(s.d.kind, DisturbanceKind::Displacement { .. }));
-        // The state in a local over the sub-steps (written back after the loop and around the
-        // rare displacement).
-        let mut x = self.state;
-        let stops = self.stops;
-        // The sub-step's index as a float (exact: n ≤ MAX_SUBSTEPS < 2⁵³), counted rather than
-        // converted from the integer each sub-step (a u64 to f64 conversion is five
-        // instructions without AVX-512).
-        let mut fi = 0.0;
-        for i in 0..n {
-            // Start time of this sub-step, computed from t0 so rounding does not accumulate.
-            let tk = t0 + fi * h;
-            fi += 1.0;
-            if pending {
-                self.state = x;
-                if self.apply_displacements(tk) {
-                    trig = Trig::of(&self.state);
-                    fresh_from = Some(i);
-                }
-                x = self.state;
+        Ok(Sweep {
+            n,
+            h,
+            lag,
+            // The command held over the step, within the rotor limits (once, not per sub-step).
+            target: (self.limit(command.0), self.limit(command.1)),
+            t0: self.t,
+            x: self.state,
+            trig,
+            carried,
+            fresh_from: None,
+            accel: [0.0; 3],
+            accel_until: f64::NEG_INFINITY,
+            pending: self
+                .disturbances
+                .iter()
+                .any(|s| !s.applied && matches!(s.d.kind, DisturbanceKind::Displacement { .. })),
+            fi: 0.0,
+        })
+    }
+
+    /// Sub-step `i` of a step (the module doc's order: displacements, rotors, RK4, stops).
+    #[inline(always)]
+    pub(crate) fn substep(&mut self, s: &mut Sweep, i: u64) {
+        // Start time of this sub-step, computed from t0 so rounding does not accumulate.
+        let tk = s.t0 + s.fi * s.h;
+        s.fi += 1.0;
+        if s.pending {
+            self.state = s.x;
+            if self.apply_displacements(tk) {
+                s.trig = Trig::of(&self.state);
+                s.fresh_from = Some(i);
             }
-            if tk >= accel_until {
-                accel = self.disturbance_accel(tk);
-                accel_until = self.next_accel_change(tk);
-            }
-            let (front, back) = self.advance_rotors(target, lag);
-            let u = Inputs {
-                front,
-                back,
-                accel_disturbance: accel,
-            };
-            (x, trig) = self.model.rk4_step_trig(&x, &trig, &u, h);
-            if stops.is_some_and(|s| clamp_stops(&mut x, &s)) {
-                trig = Trig::of(&x);
-                fresh_from = Some(i + 1);
-            }
+            s.x = self.state;
         }
-        self.state = x;
-        let carried = match fresh_from {
-            Some(i) => n - i,
-            None => u64::from(carried) + n,
+        self.update_accel(s, tk);
+        let (front, back) = self.advance_rotors(s.target, s.lag);
+        let u = Inputs {
+            front,
+            back,
+            accel_disturbance: s.accel,
         };
-        self.carried = Some((trig, u32::try_from(carried).unwrap_or(u32::MAX)));
-        self.t = t0 + dt;
-        Ok(())
+        (s.x, s.trig) = self.model.rk4_step_trig(&s.x, &s.trig, &u, s.h);
+        if self.stops.is_some_and(|st| clamp_stops(&mut s.x, &st)) {
+            s.trig = Trig::of(&s.x);
+            s.fresh_from = Some(i + 1);
+        }
+    }
+
+    /// Sum the acceleration disturbances again when the sub-step starting at `tk` reaches
+    /// one's start or end (they are piecewise constant: the same values as summing every
+    /// sub-step).
+    #[inline(always)]
+    pub(crate) fn update_accel(&self, s: &mut Sweep, tk: f64) {
+        if tk >= s.accel_until {
+            s.accel = self.disturbance_accel(tk);
+            s.accel_until = self.next_accel_change(tk);
+        }
+    }
+
+    /// The end of a step begun by [`Simulator::begin_step`] after its `s.n` sub-steps.
+    #[inline(always)]
+    pub(crate) fn end_step(&mut self, s: Sweep, dt: f64) {
+        self.state = s.x;
+        // Sub-steps carried at the end: `carried + n`, or fewer after a re-anchor at
+        // sub-step i.
+        let carried = match s.fresh_from {
+            Some(i) => s.n - i,
+            None => u64::from(s.carried) + s.n,
+        };
+        self.carried = Some((s.trig, u32::try_from(carried).unwrap_or(u32::MAX)));
+        self.t = s.t0 + dt;
+    }
+
+    /// The folded model (for the packed step of [`crate::lanes`]).
+    pub(crate) fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The mechanical stops, if any.
+    pub(crate) fn stops(&self) -> Option<Stops> {
+        self.stops
+    }
+
+    /// The actual rotor forces, to be replaced by `forces` (the packed step's).
+    pub(crate) fn set_rotor_forces(&mut self, forces: (f64, f64)) {
+        self.forces = forces;
     }
 
     /// The sub-steps of a step of `dt` seconds, computed again only when `dt` changes.
@@ -369,27 +439,12 @@ impl Simulator {
         Some((decay, tau / h * (1.0 - decay)))
     }
 
-    /// Move the rotor forces towards `target`, the command within the rotor limits, over one
-    /// sub-step and return their mean over the sub-step (what the RK4 step holds constant);
-    /// `lag` from `lag_weights`.
-    ///
-    /// First-order lag τ Ḟ = F_cmd − F, solved exactly for a held command:
-    /// F(h) = F_cmd + (F₀ − F_cmd) e^(−h/τ); its mean over [0, h] is
-    /// F_cmd + (F₀ − F_cmd) (τ/h)(1 − e^(−h/τ)), so the impulse per sub-step is exact.
+    /// Move the rotor forces towards `target` over one sub-step and return their mean over
+    /// it (what the RK4 step holds constant); see [`rotor_step`].
     fn advance_rotors(&mut self, target: (f64, f64), lag: Option<(f64, f64)>) -> (f64, f64) {
-        let Some((decay, mean_weight)) = lag else {
-            self.forces = target;
-            return target;
-        };
-        let (f0, b0) = self.forces;
-        self.forces = (
-            target.0 + (f0 - target.0) * decay,
-            target.1 + (b0 - target.1) * decay,
-        );
-        (
-            target.0 + (f0 - target.0) * mean_weight,
-            target.1 + (b0 - target.1) * mean_weight,
-        )
+        let (forces, mean) = rotor_step(self.forces, target, lag);
+        self.forces = forces;
+        mean
     }
 
     /// Apply, once, every displacement whose time has come by `tk`; whether any was.
@@ -455,8 +510,35 @@ impl Simulator {
     }
 }
 
+/// The rotor forces after one sub-step towards `target` (the command within the rotor
+/// limits) and their mean over it; `lag` from [`Simulator::lag_weights`], `None`: instant.
+///
+/// First-order lag τ Ḟ = F_cmd − F, solved exactly for a held command:
+/// F(h) = F_cmd + (F₀ − F_cmd) e^(−h/τ); its mean over [0, h] is
+/// F_cmd + (F₀ − F_cmd) (τ/h)(1 − e^(−h/τ)), so the impulse per sub-step is exact.
+#[inline(always)]
+pub(crate) fn rotor_step(
+    (f0, b0): (f64, f64),
+    target: (f64, f64),
+    lag: Option<(f64, f64)>,
+) -> ((f64, f64), (f64, f64)) {
+    let Some((decay, mean_weight)) = lag else {
+        return (target, target);
+    };
+    (
+        (
+            target.0 + (f0 - target.0) * decay,
+            target.1 + (b0 - target.1) * decay,
+        ),
+        (
+            target.0 + (f0 - target.0) * mean_weight,
+            target.1 + (b0 - target.1) * mean_weight,
+        ),
+    )
+}
+
 /// Clamp `x` into the stops `s` ([`Simulator::enforce_stops`]); whether an angle was clamped.
-fn clamp_stops(x: &mut State, s: &Stops) -> bool {
+pub(crate) fn clamp_stops(x: &mut State, s: &Stops) -> bool {
     let e = clamp_axis(x, ELEVATION, s.elevation_min, s.elevation_max);
     let p = clamp_axis(x, PITCH, s.pitch_min, s.pitch_max);
     e || p
