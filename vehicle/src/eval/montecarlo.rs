@@ -26,10 +26,10 @@
 //! envelope exceeded and recovered, or diverged.
 
 use super::metrics::{Metrics, Outcome};
-use super::run::{RunResult, RunSpec, gains_for_profile, run};
+use super::run::{RunResult, RunSpec, gains_for_profile, run, run_lanes};
 use super::trim::{Envelope, Infeasible, Margins, ReferenceDemand, feasibility, reference_pitch};
 use crate::control::registry::{self, ControllerKind, Gains};
-use heli_sim::{Axis, Disturbance, DisturbanceKind, HeliParams, Profile, Scenario};
+use heli_sim::{Axis, Disturbance, DisturbanceKind, HeliParams, LANES, Profile, Scenario};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -329,26 +329,47 @@ impl MonteCarlo {
             .collect();
         let feasible: Vec<Infeasible> = draws.iter().map(|(d, _)| self.feasibility(d)).collect();
         let n = self.runs;
-        // Controller-major flat index; an indexed parallel collect keeps this order.
-        let flat: Vec<Option<Metrics>> = (0..self.controllers.len() * n)
-            .into_par_iter()
-            .map(|k| {
-                let (c, i) = (k / n, k % n);
-                if feasible[i].at_trim() {
+        // The infeasible draws are not flown (counted as done at once).
+        let skipped = feasible.iter().filter(|f| f.at_trim()).count();
+        for _ in 0..skipped * self.controllers.len() {
+            progress();
+        }
+        // The feasible draws of each controller in groups flown in lock-step (their plants
+        // stepped four to a vector: the same results as one by one), the groups in parallel.
+        let flyable: Vec<usize> = (0..n).filter(|&i| !feasible[i].at_trim()).collect();
+        let groups: Vec<(usize, &[usize])> = (0..self.controllers.len())
+            .flat_map(|c| flyable.chunks(LANES).map(move |g| (c, g)))
+            .collect();
+        let flown: Vec<Vec<Metrics>> = groups
+            .par_iter()
+            .map(|&(c, group)| {
+                let specs: Vec<RunSpec<'_>> = group
+                    .iter()
+                    .map(|&i| {
+                        let (dr, scenario) = &draws[i];
+                        let mut spec =
+                            RunSpec::new(scenario, &self.profile, self.controllers[c], &self.gains);
+                        spec.nominal = dr.params;
+                        spec.seed = dr.noise_seed;
+                        spec
+                    })
+                    .collect();
+                let runs = run_lanes(&specs).map_err(|e| {
+                    e.context(format!("runs {group:?} with {}", self.controllers[c]))
+                })?;
+                for _ in group {
                     progress();
-                    return Ok(None);
                 }
-                let (dr, scenario) = &draws[i];
-                let mut spec =
-                    RunSpec::new(scenario, &self.profile, self.controllers[c], &self.gains);
-                spec.nominal = dr.params;
-                spec.seed = dr.noise_seed;
-                let r = run(&spec)
-                    .map_err(|e| e.context(format!("run {i} with {}", self.controllers[c])))?;
-                progress();
-                Ok(Some(r.metrics))
+                Ok(runs.into_iter().map(|(r, _)| r.metrics).collect())
             })
             .collect::<anyhow::Result<_>>()?;
+        // Controller-major, draw by draw: `None` for the infeasible ones.
+        let mut flat: Vec<Option<Metrics>> = vec![None; self.controllers.len() * n];
+        for (&(c, group), metrics) in groups.iter().zip(flown) {
+            for (&i, m) in group.iter().zip(metrics) {
+                flat[c * n + i] = Some(m);
+            }
+        }
         Ok(Flown {
             feasibility: feasible,
             metrics: flat.chunks(n).map(<[Option<Metrics>]>::to_vec).collect(),
@@ -696,6 +717,32 @@ mod tests {
         let mut other = mc.clone();
         other.seed = 8;
         assert_ne!(other.fly(&|| {}).unwrap(), a);
+    }
+
+    /// Flown in lock-step four to a vector (`run_lanes`), every draw gives exactly what it
+    /// gives flown alone, under both profiles (the `rig`'s lag, stops and noise too).
+    #[test]
+    fn draws_flown_in_lanes_equal_draws_flown_alone() {
+        for profile in ["paper", "rig"] {
+            let mut mc = study(12);
+            mc.profile = Profile::builtin(profile).unwrap();
+            let flown = mc.fly(&|| {}).unwrap();
+            let mut compared = 0;
+            for (c, &kind) in mc.controllers.iter().enumerate() {
+                for (i, m) in flown.metrics[c].iter().enumerate() {
+                    let Some(m) = m else { continue };
+                    let d = mc.draw(i);
+                    let scenario = mc.scenario_for(&d);
+                    let mut spec = RunSpec::new(&scenario, &mc.profile, kind, &mc.gains);
+                    spec.nominal = d.params;
+                    spec.seed = d.noise_seed;
+                    assert_eq!(&run(&spec).unwrap().metrics, m, "{profile} {kind} draw {i}");
+                    compared += 1;
+                }
+            }
+            // At least one full group of lanes per controller.
+            assert!(compared >= 2 * LANES, "{profile}: only {compared} runs flown");
+        }
     }
 
     #[test]

@@ -13,9 +13,10 @@ use crate::control::reference::{FlightLimits, SetpointStep};
 use crate::control::registry::{ControllerKind, Gains};
 use crate::onboard::fly_period;
 use crate::pilot::Pilot;
-use crate::plant::{Plant, SimPlant};
-use heli_sim::{HeliParams, Profile, Scenario};
+use crate::plant::{Plant, PlantMeasurement, SimPlant};
+use heli_sim::{HeliParams, Profile, Scenario, Simulator, step_lanes};
 use serde::Serialize;
+use std::collections::VecDeque;
 
 /// Everything that defines a run.
 #[derive(Debug, Clone)]
@@ -212,64 +213,144 @@ pub fn run(spec: &RunSpec<'_>) -> anyhow::Result<RunResult> {
 
 /// [`run`], also returning the figures the tuner's penalties need.
 pub fn run_with_extras(spec: &RunSpec<'_>) -> anyhow::Result<(RunResult, RunExtras)> {
-    let dt = 1.0 / spec.rate_hz;
-    let mut plant = SimPlant::for_scenario(spec.profile, spec.scenario, &spec.nominal, spec.seed)?;
-    let first = plant.measure();
-    let schedule = schedule(spec.scenario);
-    let gains = gains_for_profile(spec.gains, spec.profile);
-    let pitch_envelope = gains.autopilot.pitch_limit;
-    let mut pilot = Pilot::new(spec.controller, gains, &first)?.with_schedule(schedule);
-    let ticks = (spec.scenario.duration * spec.rate_hz).round() as usize;
-    let mut acc = MetricsAccumulator::new(MetricsConfig::default(), spec.scenario.duration);
-    let mut samples = Vec::with_capacity(if spec.record { ticks } else { 0 });
-    let mut m = first;
-    let params = *plant.simulator().params();
-    let mut extras = RunExtras {
-        pitch_envelope,
-        ..Default::default()
+    run_lanes(std::slice::from_ref(spec))?
+        .pop()
+        .ok_or_else(|| anyhow::anyhow!("a run of one spec returned nothing"))
+}
+
+/// Several runs flown in lock-step, their plants stepped four to a vector
+/// ([`heli_sim::step_lanes`]): for each spec, in order, exactly what [`run_with_extras`]
+/// returns for it alone (the same numbers bit for bit). Specs that differ in control rate or
+/// duration are flown one after the other.
+pub fn run_lanes(specs: &[RunSpec<'_>]) -> anyhow::Result<Vec<(RunResult, RunExtras)>> {
+    let Some(first) = specs.first() else {
+        return Ok(Vec::new());
     };
-    let mut saturated_ticks = 0usize;
-    let mut late = std::collections::VecDeque::with_capacity(spec.extra_delay + 1);
-    for _ in 0..ticks {
-        let truth = *plant.simulator().state();
+    let ticks = |s: &RunSpec<'_>| (s.scenario.duration * s.rate_hz).round() as usize;
+    let same = |s: &RunSpec<'_>| {
+        s.rate_hz.to_bits() == first.rate_hz.to_bits() && ticks(s) == ticks(first)
+    };
+    if !specs.iter().all(same) {
+        return specs.iter().map(run_with_extras).collect();
+    }
+    let dt = 1.0 / first.rate_hz;
+    let (mut flights, mut sims): (Vec<Flight<'_>>, Vec<Simulator>) = specs
+        .iter()
+        .map(Flight::new)
+        .collect::<anyhow::Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
+    let mut commands = Vec::with_capacity(specs.len());
+    for _ in 0..ticks(first) {
+        commands.clear();
+        commands.extend(
+            flights
+                .iter_mut()
+                .zip(&sims)
+                .map(|(f, sim)| f.command(sim, dt)),
+        );
+        step_lanes(&mut sims, &commands, dt);
+        for (f, sim) in flights.iter_mut().zip(&mut sims) {
+            f.m = sim.measure().into();
+        }
+    }
+    Ok(flights
+        .into_iter()
+        .map(|f| f.finish(ticks(first)))
+        .collect())
+}
+
+/// One run in progress: everything of [`run_lanes`]'s loop but the plant.
+struct Flight<'a> {
+    spec: &'a RunSpec<'a>,
+    pilot: Pilot,
+    acc: MetricsAccumulator,
+    samples: Vec<Sample>,
+    /// The latest measurement.
+    m: PlantMeasurement,
+    /// The plant's parameters (for the common pitch reference).
+    params: HeliParams,
+    extras: RunExtras,
+    saturated_ticks: usize,
+    /// Commands on their way to the plant (the delay-margin test).
+    late: VecDeque<(f64, f64)>,
+}
+
+impl<'a> Flight<'a> {
+    /// The run's start and its plant.
+    fn new(spec: &'a RunSpec<'a>) -> anyhow::Result<(Self, Simulator)> {
+        let mut plant =
+            SimPlant::for_scenario(spec.profile, spec.scenario, &spec.nominal, spec.seed)?;
+        let first = plant.measure();
+        let gains = gains_for_profile(spec.gains, spec.profile);
+        let pitch_envelope = gains.autopilot.pitch_limit;
+        let pilot =
+            Pilot::new(spec.controller, gains, &first)?.with_schedule(schedule(spec.scenario));
+        let ticks = (spec.scenario.duration * spec.rate_hz).round() as usize;
+        let sim = plant.into_simulator();
+        let flight = Self {
+            spec,
+            pilot,
+            acc: MetricsAccumulator::new(MetricsConfig::default(), spec.scenario.duration),
+            samples: Vec::with_capacity(if spec.record { ticks } else { 0 }),
+            m: first,
+            params: *sim.params(),
+            extras: RunExtras {
+                pitch_envelope,
+                ..Default::default()
+            },
+            saturated_ticks: 0,
+            late: VecDeque::with_capacity(spec.extra_delay + 1),
+        };
+        Ok((flight, sim))
+    }
+
+    /// One control period on the latest measurement: the rotor commands that reach the
+    /// plant now (after the spec's loop gain and delay).
+    fn command(&mut self, sim: &Simulator, dt: f64) -> (f64, f64) {
+        let spec = self.spec;
+        let truth = *sim.state();
         // e_θ against the one pitch the reference needs on this plant, not this
         // controller's own θ* (docs/control.md §7); the true angles, not the measured ones.
         let basis = ErrorBasis {
             angles: [truth[0], truth[1], truth[2]],
-            params: &params,
-            accel_disturbance: acceleration_disturbance(spec.scenario, m.t),
-            rotors: Some(plant.simulator().rotor_forces()),
+            params: &self.params,
+            accel_disturbance: acceleration_disturbance(spec.scenario, self.m.t),
+            rotors: Some(sim.rotor_forces()),
         };
-        let (out, signals) = fly_period(&mut pilot, &mut acc, &m, None, &basis, dt);
-        saturated_ticks += usize::from(out.limits.iter().any(|l| l.any()));
-        extras.max_pitch = extras.max_pitch.max(truth[1].abs());
+        let (out, signals) = fly_period(&mut self.pilot, &mut self.acc, &self.m, None, &basis, dt);
+        self.saturated_ticks += usize::from(out.limits.iter().any(|l| l.any()));
+        self.extras.max_pitch = self.extras.max_pitch.max(truth[1].abs());
         if spec.record {
-            samples.push(Sample {
-                t: m.t,
+            self.samples.push(Sample {
+                t: self.m.t,
                 angles: [truth[0], truth[1], truth[2]],
                 references: signals.references,
                 errors: signals.errors,
                 controls: signals.controls,
                 rotors: [signals.rotors.0, signals.rotors.1],
-                weights: pilot.weights(),
+                weights: self.pilot.weights(),
             });
         }
-        late.push_back((out.front * spec.loop_gain, out.back * spec.loop_gain));
-        let (front, back) = if late.len() > spec.extra_delay {
-            late.pop_front().unwrap_or_default()
+        self.late
+            .push_back((out.front * spec.loop_gain, out.back * spec.loop_gain));
+        if self.late.len() > spec.extra_delay {
+            self.late.pop_front().unwrap_or_default()
         } else {
             (0.0, 0.0) // the rotors at rest until the first delayed command arrives
-        };
-        plant.step(front, back, dt);
-        m = plant.measure();
+        }
     }
-    extras.saturated = saturated_ticks as f64 / ticks.max(1) as f64;
-    Ok((
-        RunResult {
-            metrics: acc.finish(),
-            samples,
-            weight_axes: pilot.weight_axes(),
-        },
-        extras,
-    ))
+
+    /// The figures after `ticks` periods.
+    fn finish(mut self, ticks: usize) -> (RunResult, RunExtras) {
+        self.extras.saturated = self.saturated_ticks as f64 / ticks.max(1) as f64;
+        (
+            RunResult {
+                metrics: self.acc.finish(),
+                samples: self.samples,
+                weight_axes: self.pilot.weight_axes(),
+            },
+            self.extras,
+        )
+    }
 }

@@ -96,6 +96,16 @@ pub trait Plant: Send {
     }
 }
 
+impl From<heli_sim::Measurement> for PlantMeasurement {
+    fn from(m: heli_sim::Measurement) -> Self {
+        Self {
+            t: m.t,
+            angles: m.angles,
+            rates: m.rates,
+        }
+    }
+}
+
 /// The in-process simulator as a [`Plant`].
 #[derive(Debug, Clone)]
 pub struct SimPlant {
@@ -129,6 +139,11 @@ impl SimPlant {
         &self.sim
     }
 
+    /// The simulator inside, by value (to step several together: [`heli_sim::step_lanes`]).
+    pub fn into_simulator(self) -> Simulator {
+        self.sim
+    }
+
     /// Hold F_f, F_b (N) for `dt` s (the in-process simulator cannot fail).
     pub fn step(&mut self, front: f64, back: f64, dt: f64) {
         self.sim.step(front, back, dt);
@@ -142,12 +157,7 @@ impl Plant for SimPlant {
     }
 
     fn measure(&mut self) -> PlantMeasurement {
-        let m = self.sim.measure();
-        PlantMeasurement {
-            t: m.t,
-            angles: m.angles,
-            rates: m.rates,
-        }
+        self.sim.measure().into()
     }
 
     fn faults(&self) -> PlantFaults {
