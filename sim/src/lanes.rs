@@ -6,11 +6,12 @@
 //! multiply rounds each lane exactly as the scalar one does, the packed step below performs
 //! each lane's operations in the scalar step's order (property-tested), and whatever the
 //! packed step does not cover is handed to the scalar code for that lane and sub-step:
-//! - an increment beyond the series the packed step evaluates ([`TINY_ANGLE`]: stage rates
-//!   above 7.8 rad/s at 1 kHz, or a non-finite state): that lane's sub-step is the scalar one;
+//! - an increment of ε or θ beyond the series the packed step evaluates ([`TINY_ANGLE`]: at
+//!   1 kHz, pitch rates above about 7.8 rad/s, elevation rates above about 3.9 rad/s, or a
+//!   non-finite ε, θ or rate of them): that lane's sub-step is the scalar one;
 //! - a stop reached: that lane is clamped by the scalar code;
-//! - plants whose steps differ in length, start time or rotor-lag form, or with a
-//!   displacement still to apply: every lane steps alone ([`Simulator::step`]).
+//! - plants whose steps differ in sub-steps, their length, start time or rotor-lag form, or
+//!   with a displacement still to apply: every lane of the group steps alone.
 
 use wide::f64x4;
 
@@ -22,23 +23,51 @@ pub const LANES: usize = 4;
 
 type V = f64x4;
 
-/// Step every simulator of `sims` as [`Simulator::step`] would with `commands[i]` (front,
-/// back rotor forces, N) over `dt` seconds, four at a time. `commands` must have one pair
-/// per simulator; extra pairs are ignored, missing ones leave their simulators unstepped.
-pub fn step_lanes(sims: &mut [Simulator], commands: &[(f64, f64)], dt: f64) {
-    for (group, cmds) in sims.chunks_mut(LANES).zip(commands.chunks(LANES)) {
-        step_group(group, cmds, dt);
+/// How the sub-steps of [`step_lanes`] were taken, counted per plant and sub-step.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct LaneTally {
+    /// By the packed step.
+    pub packed: u64,
+    /// By the scalar code: lanes the packed step did not cover, and groups or plants that
+    /// step alone.
+    pub scalar: u64,
+    /// Packed sub-steps after which the scalar code clamped a lane at a stop.
+    pub clamped: u64,
+}
+
+impl std::ops::AddAssign for LaneTally {
+    fn add_assign(&mut self, o: Self) {
+        self.packed += o.packed;
+        self.scalar += o.scalar;
+        self.clamped += o.clamped;
     }
 }
 
+/// Step every simulator of `sims` as [`Simulator::step`] would with `commands[i]` (front,
+/// back rotor forces, N) over `dt` seconds, four at a time. `commands` must have one pair
+/// per simulator; extra pairs are ignored, missing ones leave their simulators unstepped.
+/// Returns how the sub-steps were taken.
+pub fn step_lanes(sims: &mut [Simulator], commands: &[(f64, f64)], dt: f64) -> LaneTally {
+    let mut tally = LaneTally::default();
+    for (group, cmds) in sims.chunks_mut(LANES).zip(commands.chunks(LANES)) {
+        tally += step_group(group, cmds, dt);
+    }
+    tally
+}
+
 /// One group of at most [`LANES`] simulators.
-fn step_group(sims: &mut [Simulator], commands: &[(f64, f64)], dt: f64) {
+fn step_group(sims: &mut [Simulator], commands: &[(f64, f64)], dt: f64) -> LaneTally {
     let lanes = sims.len().min(commands.len());
+    let mut tally = LaneTally::default();
     if lanes < 2 {
         for (sim, &(front, back)) in sims.iter_mut().zip(commands) {
+            let before = sim.rejected_steps();
             sim.step(front, back, dt);
+            if sim.rejected_steps() == before {
+                tally.scalar += sim.substeps(dt).unwrap_or(0);
+            }
         }
-        return;
+        return tally;
     }
     let mut sweeps = [None; LANES];
     for (l, (sim, &(front, back))) in sims.iter_mut().zip(commands).enumerate() {
@@ -66,20 +95,23 @@ fn step_group(sims: &mut [Simulator], commands: &[(f64, f64)], dt: f64) {
                 for i in 0..s.n {
                     sim.substep(&mut s, i);
                 }
+                tally.scalar += s.n;
                 sim.end_step(s, dt);
             }
         }
-        return;
+        return tally;
     }
     let mut sweeps: [Sweep; LANES] =
         std::array::from_fn(|l| sweeps[l.min(lanes - 1)].unwrap_or_else(|| unreachable!()));
-    packed_substeps(&mut sims[..lanes], &mut sweeps);
+    tally = packed_substeps(&mut sims[..lanes], &mut sweeps);
     for (l, sim) in sims[..lanes].iter_mut().enumerate() {
         sim.end_step(sweeps[l], dt);
     }
+    tally
 }
 
-/// A value of each lane as a vector (lanes past the group's repeat its last).
+/// A value of each lane as a vector. The lanes past the group's start as copies of its last
+/// and are never written back (their disturbances are not kept up to date).
 fn gather(sweeps: &[Sweep; LANES], f: impl Fn(&Sweep) -> f64) -> V {
     V::new(std::array::from_fn(|l| f(&sweeps[l])))
 }
@@ -148,7 +180,7 @@ impl Packed {
 
 /// The sub-steps of a group whose steps agree in length, start and lag form (checked by
 /// [`step_group`]): packed, each lane's exceptions by the scalar code.
-fn packed_substeps(sims: &mut [Simulator], sweeps: &mut [Sweep; LANES]) {
+fn packed_substeps(sims: &mut [Simulator], sweeps: &mut [Sweep; LANES]) -> LaneTally {
     let lanes = sims.len();
     let active = (1u32 << lanes) - 1;
     let (n, h, t0) = (sweeps[0].n, sweeps[0].h, sweeps[0].t0);
@@ -179,20 +211,20 @@ fn packed_substeps(sims: &mut [Simulator], sweeps: &mut [Sweep; LANES]) {
     let (stop_lo, stop_hi) = stop_bounds(&stops);
     let mut p = Packed::of(sims, sweeps);
     let mut accel = [V::splat(0.0); 3];
+    let mut tally = LaneTally::default();
+    // The earliest time at which some lane's acceleration disturbances change (each lane's
+    // own test, `update_accel`, runs only once this is reached).
+    let mut next_edge = f64::NEG_INFINITY;
     let mut fi = 0.0;
     for i in 0..n {
         let tk = t0 + fi * h;
         fi += 1.0;
-        let mut changed = false;
-        for (l, sim) in sims.iter().enumerate() {
-            let s = &mut sweeps[l];
-            s.fi = fi;
-            if tk >= s.accel_until {
+        if tk >= next_edge {
+            next_edge = f64::INFINITY;
+            for (sim, s) in sims.iter().zip(sweeps.iter_mut()) {
                 sim.update_accel(s, tk);
-                changed = true;
+                next_edge = next_edge.min(s.accel_until);
             }
-        }
-        if changed {
             accel = std::array::from_fn(|k| gather(sweeps, |s| s.accel[k]));
         }
         let (forces, (front, back)) = match lag {
@@ -218,6 +250,9 @@ fn packed_substeps(sims: &mut [Simulator], sweeps: &mut [Sweep; LANES]) {
         };
         // The lanes the packed step did not cover: their scalar sub-step from `before`.
         let mut redo = !step.covered & active;
+        let redone = u64::from(redo.count_ones());
+        tally.scalar += redone;
+        tally.packed += lanes as u64 - redone;
         while redo != 0 {
             let l = redo.trailing_zeros() as usize;
             redo &= redo - 1;
@@ -239,6 +274,7 @@ fn packed_substeps(sims: &mut [Simulator], sweeps: &mut [Sweep; LANES]) {
                 | theta.simd_lt(stop_lo.1)
                 | theta.simd_gt(stop_hi.1);
             let mut hit = outside.to_bitmask() & active;
+            tally.clamped += u64::from(hit != 0);
             while hit != 0 {
                 let l = hit.trailing_zeros() as usize;
                 hit &= hit - 1;
@@ -257,6 +293,7 @@ fn packed_substeps(sims: &mut [Simulator], sweeps: &mut [Sweep; LANES]) {
         sweeps[l].trig = trig;
         sim.set_rotor_forces(forces);
     }
+    tally
 }
 
 /// The lanes' stops on ε and θ as (lower, upper) vectors; ±∞ where a lane has none (NaN
@@ -431,64 +468,113 @@ impl PackedModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Axis, Disturbance, DisturbanceKind, HeliParams, Profile};
+    use crate::{Axis, Disturbance, DisturbanceKind, HeliParams, Profile, Stops};
     use proptest::prelude::*;
 
-    /// One plant of a test group: its factors on the mass and inertia, start state, command
-    /// pattern and disturbance.
+    /// One plant of a test group: factors on its parameters, its profile (see [`profile`]),
+    /// start state, command pattern and disturbances.
     #[derive(Debug, Clone)]
     struct Plant {
-        mass: f64,
-        inertia: f64,
+        factors: [f64; 5],
+        profile: usize,
         state: [f64; 6],
         command: (f64, f64, f64),
         disturbance: (f64, f64, usize),
+        displacement: bool,
+    }
+
+    /// The profiles plants are drawn under: `paper`, `rig`, `rig` with a slower lag and
+    /// narrower stops, `rig` without stops, `paper` with stops (lanes that differ in lag
+    /// weights and stops, and groups that mix lag forms and so step alone).
+    fn profile(k: usize) -> Profile {
+        let paper = Profile::builtin("paper").expect("built in");
+        let rig = Profile::builtin("rig").expect("built in");
+        let stops = Stops {
+            elevation_min: -0.3,
+            elevation_max: 0.4,
+            pitch_min: -0.4,
+            pitch_max: 0.35,
+        };
+        match k {
+            0 => paper,
+            1 => rig,
+            2 => {
+                let mut p = rig;
+                p.rotors.lag_tau *= 1.5;
+                p.stops = Some(stops);
+                p
+            }
+            3 => Profile { stops: None, ..rig },
+            _ => Profile {
+                stops: Some(stops),
+                ..paper
+            },
+        }
     }
 
     fn plant() -> impl Strategy<Value = Plant> {
         (
-            0.7f64..1.3,
-            0.7f64..1.3,
+            proptest::array::uniform5(0.7f64..1.3),
+            0usize..5,
             // Rates from still to beyond the packed series (and beyond the stops' angles).
             proptest::array::uniform6(-1.0f64..1.0),
             prop_oneof![Just(0.01), Just(1.0), Just(30.0)],
             (-2.0f64..8.0, -2.0f64..8.0, -3.0f64..3.0),
             (0.0f64..0.3, -3.0f64..3.0, 0usize..3),
+            proptest::bool::weighted(0.1),
         )
-            .prop_map(|(mass, inertia, x, scale, command, disturbance)| Plant {
-                mass,
-                inertia,
-                state: [
-                    x[0],
-                    x[1],
-                    3.0 * x[2],
-                    scale * x[3],
-                    scale * x[4],
-                    scale * x[5],
-                ],
-                command,
-                disturbance,
-            })
+            .prop_map(
+                |(factors, profile, x, scale, command, disturbance, displacement)| Plant {
+                    factors,
+                    profile,
+                    state: [
+                        x[0],
+                        x[1],
+                        3.0 * x[2],
+                        scale * x[3],
+                        scale * x[4],
+                        scale * x[5],
+                    ],
+                    command,
+                    disturbance,
+                    displacement,
+                },
+            )
     }
 
-    fn simulator(p: &Plant, profile: &Profile, seed: u64) -> Simulator {
+    fn simulator(p: &Plant, seed: u64) -> Simulator {
         let n = HeliParams::default();
+        let [mass, arm, pitch_arm, inertia, travel] = p.factors;
         let params = HeliParams {
-            m_h: n.m_h * p.mass,
-            j_elevation: n.j_elevation * p.inertia,
-            j_pitch: n.j_pitch * p.inertia,
+            m_h: n.m_h * mass,
+            l_a: n.l_a * arm,
+            l_h: n.l_h * pitch_arm,
+            j_elevation: n.j_elevation * inertia,
+            j_pitch: n.j_pitch * inertia,
+            j_travel: n.j_travel * travel,
             ..n
         };
-        let mut sim = Simulator::new(params, profile, seed).with_state(p.state);
+        let mut sim = Simulator::new(params, &profile(p.profile), seed).with_state(p.state);
         let (t, magnitude, axis) = p.disturbance;
-        sim.set_disturbances(vec![Disturbance {
+        let axis = [Axis::Elevation, Axis::Pitch, Axis::Travel][axis];
+        let mut d = vec![Disturbance {
             t,
-            axis: [Axis::Elevation, Axis::Pitch, Axis::Travel][axis],
+            axis,
             kind: DisturbanceKind::Acceleration {
                 magnitude,
                 duration: Some(0.1),
             },
-        }]);
+        }];
+        if p.displacement {
+            d.push(Disturbance {
+                t: t + 0.05,
+                axis,
+                kind: DisturbanceKind::Displacement {
+                    magnitude: 0.1 * magnitude,
+                },
+            });
+        }
+        sim.set_disturbances(d);
         sim
     }
 
@@ -499,38 +585,85 @@ mod tests {
         (p.command.0 + swing, p.command.1 - swing)
     }
 
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(64))]
-
-        /// Stepped in lanes or alone, every plant goes through the same states, rotor forces,
-        /// times and measurements, bit for bit, under both profiles, for groups of every
-        /// size (1 to 4 lanes, and a group plus a remainder), through disturbance edges,
-        /// fast stages and stops.
-        #[test]
-        fn lanes_equal_separate_steps(
-            plants in proptest::collection::vec(plant(), 1..=6),
-            rig in any::<bool>(),
-        ) {
-            let profile = Profile::builtin(if rig { "rig" } else { "paper" }).expect("built in");
-            let mut alone: Vec<Simulator> =
-                plants.iter().enumerate().map(|(i, p)| simulator(p, &profile, i as u64)).collect();
-            let mut lanes = alone.clone();
-            for k in 0..40 {
-                let commands: Vec<(f64, f64)> = plants.iter().map(|p| command(p, k)).collect();
-                for (sim, &(f, b)) in alone.iter_mut().zip(&commands) {
-                    sim.step(f, b, 0.01);
-                }
-                step_lanes(&mut lanes, &commands, 0.01);
-                for (a, b) in alone.iter_mut().zip(lanes.iter_mut()) {
-                    prop_assert_eq!(a.state().map(f64::to_bits), b.state().map(f64::to_bits));
-                    let (fa, fb) = (a.rotor_forces(), b.rotor_forces());
-                    prop_assert_eq!((fa.0.to_bits(), fa.1.to_bits()), (fb.0.to_bits(), fb.1.to_bits()));
-                    prop_assert_eq!(a.time().to_bits(), b.time().to_bits());
-                    let (ma, mb) = (a.measure(), b.measure());
-                    prop_assert_eq!(ma.angles.map(f64::to_bits), mb.angles.map(f64::to_bits));
-                }
+    /// Step `plants` `periods` times alone and in lanes, checking that every state, rotor
+    /// force, time and measurement agrees bit for bit after every period; the lanes' tally.
+    fn compare(plants: &[Plant], periods: usize) -> Result<LaneTally, TestCaseError> {
+        let mut alone: Vec<Simulator> = plants
+            .iter()
+            .enumerate()
+            .map(|(i, p)| simulator(p, i as u64))
+            .collect();
+        let mut lanes = alone.clone();
+        let mut tally = LaneTally::default();
+        for k in 0..periods {
+            let commands: Vec<(f64, f64)> = plants.iter().map(|p| command(p, k)).collect();
+            for (sim, &(f, b)) in alone.iter_mut().zip(&commands) {
+                sim.step(f, b, 0.01);
+            }
+            tally += step_lanes(&mut lanes, &commands, 0.01);
+            for (a, b) in alone.iter_mut().zip(lanes.iter_mut()) {
+                prop_assert_eq!(a.state().map(f64::to_bits), b.state().map(f64::to_bits));
+                let (fa, fb) = (a.rotor_forces(), b.rotor_forces());
+                prop_assert_eq!(
+                    (fa.0.to_bits(), fa.1.to_bits()),
+                    (fb.0.to_bits(), fb.1.to_bits())
+                );
+                prop_assert_eq!(a.time().to_bits(), b.time().to_bits());
+                let (ma, mb) = (a.measure(), b.measure());
+                prop_assert_eq!(ma.angles.map(f64::to_bits), mb.angles.map(f64::to_bits));
             }
         }
+        Ok(tally)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(96))]
+
+        /// Stepped in lanes or alone, every plant goes through the same states, rotor forces,
+        /// times and measurements, bit for bit, for groups of every size (1 to 4 lanes, and
+        /// a group plus a remainder) whose lanes differ in every model coefficient, lag and
+        /// stops, through disturbance edges, displacements, fast stages and stops.
+        #[test]
+        fn lanes_equal_separate_steps(plants in proptest::collection::vec(plant(), 1..=6)) {
+            compare(&plants, 40)?;
+        }
+    }
+
+    /// A group built to take every path: the packed step, the scalar sub-step of a lane
+    /// whose pitch spins too fast for the packed series, a clamp at a stop; and a group that
+    /// mixes lag forms, stepped alone.
+    #[test]
+    fn every_path_is_taken_and_agrees() {
+        let base = Plant {
+            factors: [1.0; 5],
+            profile: 1,
+            state: [0.0; 6],
+            command: (2.0, 2.0, 0.0),
+            disturbance: (0.05, 1.0, 2),
+            displacement: false,
+        };
+        let fast = Plant {
+            state: [0.0, 0.0, 0.0, 0.0, 30.0, 0.0],
+            ..base.clone()
+        };
+        let into_stop = Plant {
+            profile: 2,
+            state: [0.0, 0.3, 0.0, 0.0, 3.0, 0.0],
+            ..base.clone()
+        };
+        let tilted = Plant {
+            command: (2.5, 1.5, 0.5),
+            ..base.clone()
+        };
+        let t = compare(&[base.clone(), fast, into_stop, tilted], 30).expect("the same bits");
+        assert!(t.packed > 0 && t.scalar > 0 && t.clamped > 0, "{t:?}");
+        let paper = Plant {
+            profile: 0,
+            ..base.clone()
+        };
+        let mixed = compare(&[base, paper], 5).expect("the same bits");
+        assert_eq!(mixed.packed, 0, "{mixed:?}");
+        assert_eq!(mixed.scalar, 2 * 5 * 10);
     }
 
     /// A bad period is refused and counted in every lane, as `step` does, and changes nothing.
@@ -538,10 +671,34 @@ mod tests {
     fn a_refused_period_is_counted_in_every_lane() {
         let profile = Profile::builtin("paper").expect("built in");
         let mut sims = vec![Simulator::new(HeliParams::default(), &profile, 0); 3];
-        step_lanes(&mut sims, &[(1.0, 1.0); 3], f64::NAN);
+        let tally = step_lanes(&mut sims, &[(1.0, 1.0); 3], f64::NAN);
+        assert_eq!(tally, LaneTally::default());
         for sim in &sims {
             assert_eq!(sim.rejected_steps(), 1);
             assert!(sim.time().abs() < f64::EPSILON);
         }
+    }
+
+    /// A non-finite command is counted once per plant, as `step` counts it, and flown as 0 N.
+    #[test]
+    fn non_finite_commands_are_counted_once() {
+        let profile = Profile::builtin("rig").expect("built in");
+        let mut alone = vec![Simulator::new(HeliParams::default(), &profile, 0); 4];
+        let mut lanes = alone.clone();
+        let commands = [
+            (f64::NAN, 1.0),
+            (1.0, 1.0),
+            (f64::INFINITY, 2.0),
+            (1.0, 1.0),
+        ];
+        for (sim, &(f, b)) in alone.iter_mut().zip(&commands) {
+            sim.step(f, b, 0.01);
+        }
+        step_lanes(&mut lanes, &commands, 0.01);
+        for (a, b) in alone.iter().zip(&lanes) {
+            assert_eq!(a.nonfinite_commands(), b.nonfinite_commands());
+            assert_eq!(a.state().map(f64::to_bits), b.state().map(f64::to_bits));
+        }
+        assert_eq!(lanes[0].nonfinite_commands(), 1);
     }
 }

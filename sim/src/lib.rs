@@ -34,7 +34,7 @@ mod toml_io;
 
 pub use cli::main;
 pub use error::SimError;
-pub use lanes::{LANES, step_lanes};
+pub use lanes::{LANES, LaneTally, step_lanes};
 pub use model::{Inputs, State};
 pub use params::HeliParams;
 pub use profile::{Profile, RotorConfig, SensorConfig, Stops};

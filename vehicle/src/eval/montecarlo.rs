@@ -720,7 +720,8 @@ mod tests {
     }
 
     /// Flown in lock-step four to a vector (`run_lanes`), every draw gives exactly what it
-    /// gives flown alone, under both profiles (the `rig`'s lag, stops and noise too).
+    /// gives flown alone, under both profiles (the `rig`'s rotor lag, stops and encoders
+    /// too). Compared as printed (`{:?}` tells −0 from 0 and prints every bit of a float).
     #[test]
     fn draws_flown_in_lanes_equal_draws_flown_alone() {
         for profile in ["paper", "rig"] {
@@ -736,12 +737,20 @@ mod tests {
                     let mut spec = RunSpec::new(&scenario, &mc.profile, kind, &mc.gains);
                     spec.nominal = d.params;
                     spec.seed = d.noise_seed;
-                    assert_eq!(&run(&spec).unwrap().metrics, m, "{profile} {kind} draw {i}");
+                    let alone = run(&spec).unwrap().metrics;
+                    assert_eq!(
+                        format!("{alone:?}"),
+                        format!("{m:?}"),
+                        "{profile} {kind} {i}"
+                    );
                     compared += 1;
                 }
             }
             // At least one full group of lanes per controller.
-            assert!(compared >= 2 * LANES, "{profile}: only {compared} runs flown");
+            assert!(
+                compared >= 2 * LANES,
+                "{profile}: only {compared} runs flown"
+            );
         }
     }
 

@@ -221,7 +221,7 @@ pub fn run_with_extras(spec: &RunSpec<'_>) -> anyhow::Result<(RunResult, RunExtr
 /// Several runs flown in lock-step, their plants stepped four to a vector
 /// ([`heli_sim::step_lanes`]): for each spec, in order, exactly what [`run_with_extras`]
 /// returns for it alone (the same numbers bit for bit). Specs that differ in control rate or
-/// duration are flown one after the other.
+/// in number of periods are flown one after the other.
 pub fn run_lanes(specs: &[RunSpec<'_>]) -> anyhow::Result<Vec<(RunResult, RunExtras)>> {
     let Some(first) = specs.first() else {
         return Ok(Vec::new());
