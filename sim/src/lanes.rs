@@ -355,6 +355,26 @@ fn rotate((sin_a, cos_a): (V, V), (sd, cd): (V, V)) -> (V, V) {
     (sin_a * cd + cos_a * sd, cos_a * cd - sin_a * sd)
 }
 
+/// Lane by lane, `short()`'s values where |d| ≤ [`STAGE_ANGLE`] and `tiny()`'s elsewhere
+/// (the scalar code's first two branches); each is evaluated only if some lane needs it
+/// (the lanes of a group mostly agree: all slow, or all in a transient).
+#[inline(always)]
+fn by_tier<const K: usize>(
+    d: V,
+    short: impl FnOnce() -> [V; K],
+    tiny: impl FnOnce() -> [V; K],
+) -> [V; K] {
+    let first = within(d, STAGE_ANGLE);
+    match first.to_bitmask() {
+        0b1111 => short(),
+        0 => tiny(),
+        _ => {
+            let (a, b) = (short(), tiny());
+            std::array::from_fn(|k| first.select(a[k], b[k]))
+        }
+    }
+}
+
 /// |d| within `limit`, per lane (false for NaN).
 #[inline(always)]
 fn within(d: V, limit: f64) -> V {
@@ -400,13 +420,18 @@ impl PackedModel {
         let theta_rate = x_dt + h2 * a_theta;
         // A stage's sine and cosine from those of the start (`stage_sin_cos`).
         let stage = |sc: (V, V), d: V| {
-            let short = stage_series(d);
-            let tiny = tiny_sin_cos(d);
-            let first = within(d, STAGE_ANGLE);
-            rotate(
-                sc,
-                (first.select(short.0, tiny.0), first.select(short.1, tiny.1)),
-            )
+            let [s, c] = by_tier(
+                d,
+                || {
+                    let short = stage_series(d);
+                    [short.0, short.1]
+                },
+                || {
+                    let tiny = tiny_sin_cos(d);
+                    [tiny.0, tiny.1]
+                },
+            );
+            rotate(sc, (s, c))
         };
         let d2 = h2 * x_dt;
         let st2 = stage(st, d2);
@@ -420,11 +445,16 @@ impl PackedModel {
         let cos_half = V::splat(-0.5) * se_c;
         let sin_sixth = V::splat(-1.0 / 6.0) * se_s;
         let mut stage_cos = |d: V| {
-            let short = (se_c - se_s * d) + d * d * (cos_half - sin_sixth * d);
-            let tiny = tiny_sin_cos(d);
-            let longer = se_c * tiny.1 - se_s * tiny.0;
             ok &= within(d, TINY_ANGLE);
-            within(d, STAGE_ANGLE).select(short, longer)
+            let [c] = by_tier(
+                d,
+                || [(se_c - se_s * d) + d * d * (cos_half - sin_sixth * d)],
+                || {
+                    let tiny = tiny_sin_cos(d);
+                    [se_c * tiny.1 - se_s * tiny.0]
+                },
+            );
+            c
         };
         let a1 = self.accelerations(thrust, &d, se_c, st);
         let de2 = h2 * x_de;
