@@ -25,6 +25,8 @@ import pytest
 VEHICLE_IP, GCS_IP = "10.77.0.1", "10.77.0.2"
 CMD_TIMEOUT_S = 10.0
 CLONE_NEWNET = 0x40000000
+# Frames the fallback's slow HTB class (delay and reordering without netem) may hold at once.
+SLOW_QUEUE = 3
 _libc = ctypes.CDLL(None, use_errno=True)
 
 
@@ -135,8 +137,13 @@ class Netns:
                     "--gateway", peer)
             if reorder:
                 # A random share of packets waits in an 8 kbit/s HTB class (a ~100-byte frame
-                # needs ~0.1 s of tokens, so 0-0.1 s and more when several queue) while the
-                # rest passes at once and overtakes it: delay and reordering without netem.
+                # needs ~0.1 s of tokens) while the rest passes at once and overtakes it: delay
+                # and reordering without netem. The class queues at most SLOW_QUEUE frames (a
+                # full queue drops the frame: loss), so no frame is held longer than about
+                # SLOW_QUEUE × 0.1 s. Without that bound the vehicle's telemetry (76 kbit/s at
+                # rest with headers, so its tenth fills the 8 kbit/s class) could pile up and be
+                # held for seconds: an older PARAM_VALUE then answered a read-back 1 s after the
+                # set (one CI run failed so).
                 tc = ["tc", "-n", ns]
                 run(*tc, "qdisc", "add", "dev", dev, "root", "handle", "1:", "htb", "default",
                     "10", "r2q", "1")
@@ -145,11 +152,14 @@ class Netns:
                 run(*tc, "class", "add", "dev", dev, "parent", "1:", "classid", "1:20", "htb",
                     "rate", "8kbit", "ceil", "8kbit", "burst", "1b", "cburst", "1b",
                     "quantum", "1600")
+                run(*tc, "qdisc", "add", "dev", dev, "parent", "1:20", "handle", "20:",
+                    "pfifo", "limit", str(SLOW_QUEUE))
                 run(*ipt, "-t", "mangle", "-A", "POSTROUTING", "-o", dev, "-m", "statistic",
                     "--mode", "random", "--probability", f"{reorder}", "-j", "CLASSIFY",
                     "--set-class", "1:20")
-        slow = (f"{reorder:.0%} held in an 8 kbit/s HTB class (delayed 0-0.1 s+, overtaken: "
-                f"reordered)" if reorder else "no delay or reordering")
+        slow = (f"{reorder:.0%} held in an 8 kbit/s HTB class of at most {SLOW_QUEUE} frames "
+                f"(delayed 0-{SLOW_QUEUE * 0.1:.1f} s, overtaken: reordered; dropped when full)"
+                if reorder else "no delay or reordering")
         self.impairment = (f"netfilter + HTB (kernel has no sch_netem): loss {loss:.0%}, "
                            f"duplicate {duplicate:.0%}, {slow}, each direction")
 
