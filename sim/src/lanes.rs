@@ -11,7 +11,8 @@
 //!   non-finite ε, θ or rate of them): that lane's sub-step is the scalar one;
 //! - a stop reached: that lane is clamped by the scalar code;
 //! - plants whose steps differ in sub-steps, their length, start time or rotor-lag form, or
-//!   with a displacement still to apply: every lane of the group steps alone.
+//!   with a displacement still to apply, and a group of one plant: every plant of the group
+//!   steps alone for the whole period.
 
 use wide::f64x4;
 
@@ -31,7 +32,7 @@ pub struct LaneTally {
     /// By the scalar code: lanes the packed step did not cover, and groups or plants that
     /// step alone.
     pub scalar: u64,
-    /// Packed sub-steps after which the scalar code clamped a lane at a stop.
+    /// Packed plant sub-steps after which the scalar code clamped the plant at a stop.
     pub clamped: u64,
 }
 
@@ -274,7 +275,7 @@ fn packed_substeps(sims: &mut [Simulator], sweeps: &mut [Sweep; LANES]) -> LaneT
                 | theta.simd_lt(stop_lo.1)
                 | theta.simd_gt(stop_hi.1);
             let mut hit = outside.to_bitmask() & active;
-            tally.clamped += u64::from(hit != 0);
+            tally.clamped += u64::from(hit.count_ones());
             while hit != 0 {
                 let l = hit.trailing_zeros() as usize;
                 hit &= hit - 1;

@@ -29,7 +29,9 @@ use super::metrics::{Metrics, Outcome};
 use super::run::{RunResult, RunSpec, gains_for_profile, run, run_lanes};
 use super::trim::{Envelope, Infeasible, Margins, ReferenceDemand, feasibility, reference_pitch};
 use crate::control::registry::{self, ControllerKind, Gains};
-use heli_sim::{Axis, Disturbance, DisturbanceKind, HeliParams, LANES, Profile, Scenario};
+use heli_sim::{
+    Axis, Disturbance, DisturbanceKind, HeliParams, LANES, LaneTally, Profile, Scenario,
+};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -340,7 +342,7 @@ impl MonteCarlo {
         let groups: Vec<(usize, &[usize])> = (0..self.controllers.len())
             .flat_map(|c| flyable.chunks(LANES).map(move |g| (c, g)))
             .collect();
-        let flown: Vec<Vec<Metrics>> = groups
+        let flown: Vec<(Vec<Metrics>, LaneTally)> = groups
             .par_iter()
             .map(|&(c, group)| {
                 let specs: Vec<RunSpec<'_>> = group
@@ -354,18 +356,28 @@ impl MonteCarlo {
                         spec
                     })
                     .collect();
-                let runs = run_lanes(&specs).map_err(|e| {
+                let (runs, tally) = run_lanes(&specs).map_err(|e| {
                     e.context(format!("runs {group:?} with {}", self.controllers[c]))
                 })?;
                 for _ in group {
                     progress();
                 }
-                Ok(runs.into_iter().map(|(r, _)| r.metrics).collect())
+                Ok((runs.into_iter().map(|(r, _)| r.metrics).collect(), tally))
             })
             .collect::<anyhow::Result<_>>()?;
+        let mut tally = LaneTally::default();
+        for (_, t) in &flown {
+            tally += *t;
+        }
+        tracing::debug!(
+            packed = tally.packed,
+            scalar = tally.scalar,
+            clamped = tally.clamped,
+            "plant sub-steps of the study (heli_sim::LaneTally)"
+        );
         // Controller-major, draw by draw: `None` for the infeasible ones.
         let mut flat: Vec<Option<Metrics>> = vec![None; self.controllers.len() * n];
-        for (&(c, group), metrics) in groups.iter().zip(flown) {
+        for (&(c, group), (metrics, _)) in groups.iter().zip(flown) {
             for (&i, m) in group.iter().zip(metrics) {
                 flat[c * n + i] = Some(m);
             }

@@ -14,7 +14,7 @@ use crate::control::registry::{ControllerKind, Gains};
 use crate::onboard::fly_period;
 use crate::pilot::Pilot;
 use crate::plant::{Plant, PlantMeasurement, SimPlant};
-use heli_sim::{HeliParams, Profile, Scenario, Simulator, step_lanes};
+use heli_sim::{HeliParams, LaneTally, Profile, Scenario, Simulator, step_lanes};
 use serde::Serialize;
 use std::collections::VecDeque;
 
@@ -214,24 +214,35 @@ pub fn run(spec: &RunSpec<'_>) -> anyhow::Result<RunResult> {
 /// [`run`], also returning the figures the tuner's penalties need.
 pub fn run_with_extras(spec: &RunSpec<'_>) -> anyhow::Result<(RunResult, RunExtras)> {
     run_lanes(std::slice::from_ref(spec))?
+        .0
         .pop()
         .ok_or_else(|| anyhow::anyhow!("a run of one spec returned nothing"))
 }
 
 /// Several runs flown in lock-step, their plants stepped four to a vector
 /// ([`heli_sim::step_lanes`]): for each spec, in order, exactly what [`run_with_extras`]
-/// returns for it alone (the same numbers bit for bit). Specs that differ in control rate or
-/// in number of periods are flown one after the other.
-pub fn run_lanes(specs: &[RunSpec<'_>]) -> anyhow::Result<Vec<(RunResult, RunExtras)>> {
+/// returns for it alone (the same numbers bit for bit), and how the plants' sub-steps were
+/// taken. Specs that differ in control rate or in number of periods are flown one after the
+/// other.
+pub fn run_lanes(
+    specs: &[RunSpec<'_>],
+) -> anyhow::Result<(Vec<(RunResult, RunExtras)>, LaneTally)> {
     let Some(first) = specs.first() else {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), LaneTally::default()));
     };
     let ticks = |s: &RunSpec<'_>| (s.scenario.duration * s.rate_hz).round() as usize;
     let same = |s: &RunSpec<'_>| {
         s.rate_hz.to_bits() == first.rate_hz.to_bits() && ticks(s) == ticks(first)
     };
     if !specs.iter().all(same) {
-        return specs.iter().map(run_with_extras).collect();
+        let mut tally = LaneTally::default();
+        let mut out = Vec::with_capacity(specs.len());
+        for spec in specs {
+            let (mut one, t) = run_lanes(std::slice::from_ref(spec))?;
+            out.append(&mut one);
+            tally += t;
+        }
+        return Ok((out, tally));
     }
     let dt = 1.0 / first.rate_hz;
     let (mut flights, mut sims): (Vec<Flight<'_>>, Vec<Simulator>) = specs
@@ -241,6 +252,7 @@ pub fn run_lanes(specs: &[RunSpec<'_>]) -> anyhow::Result<Vec<(RunResult, RunExt
         .into_iter()
         .unzip();
     let mut commands = Vec::with_capacity(specs.len());
+    let mut tally = LaneTally::default();
     for _ in 0..ticks(first) {
         commands.clear();
         commands.extend(
@@ -249,15 +261,16 @@ pub fn run_lanes(specs: &[RunSpec<'_>]) -> anyhow::Result<Vec<(RunResult, RunExt
                 .zip(&sims)
                 .map(|(f, sim)| f.command(sim, dt)),
         );
-        step_lanes(&mut sims, &commands, dt);
+        tally += step_lanes(&mut sims, &commands, dt);
         for (f, sim) in flights.iter_mut().zip(&mut sims) {
             f.m = sim.measure().into();
         }
     }
-    Ok(flights
+    let flown = flights
         .into_iter()
         .map(|f| f.finish(ticks(first)))
-        .collect())
+        .collect();
+    Ok((flown, tally))
 }
 
 /// One run in progress: everything of [`run_lanes`]'s loop but the plant.
