@@ -16,7 +16,10 @@
 
 use wide::f64x4;
 
-use crate::model::{Inputs, STAGE_ANGLE, TINY_ANGLE, Trig, series};
+use crate::model::{
+    Inputs, STAGE_ANGLE, TINY_ANGLE, Trig, accelerations, rotate, stage_cos_series, stage_series,
+    tiny_series,
+};
 use crate::simulator::{Simulator, Sweep, clamp_stops, rotor_step};
 
 /// Plants per vector.
@@ -328,34 +331,6 @@ struct PackedModel {
     travel: V,
 }
 
-/// sin δ and cos δ by the short series of [`TINY_ANGLE`] (the scalar `small_sin_cos`'s first
-/// branch).
-#[inline(always)]
-fn tiny_sin_cos(d: V) -> (V, V) {
-    use series::{C2, C4, S3, S5};
-    let d2 = d * d;
-    (
-        d + d * d2 * (V::splat(S3) + d2 * V::splat(S5)),
-        V::splat(1.0) + d2 * (V::splat(C2) + d2 * V::splat(C4)),
-    )
-}
-
-/// sin δ and cos δ to δ³ and δ² (the scalar `stage_sin_cos`'s first branch).
-#[inline(always)]
-fn stage_series(d: V) -> (V, V) {
-    let d2 = d * d;
-    (
-        d - d * d2 * V::splat(1.0 / 6.0),
-        V::splat(1.0) - V::splat(0.5) * d2,
-    )
-}
-
-/// The angle-sum formulas (the scalar `rotate`).
-#[inline(always)]
-fn rotate((sin_a, cos_a): (V, V), (sd, cd): (V, V)) -> (V, V) {
-    (sin_a * cd + cos_a * sd, cos_a * cd - sin_a * sd)
-}
-
 /// Lane by lane, `short()`'s values where |d| ≤ [`STAGE_ANGLE`] and `tiny()`'s elsewhere
 /// (the scalar code's first two branches); each is evaluated only if some lane needs it
 /// (the lanes of a group mostly agree: all slow, or all in a transient).
@@ -383,19 +358,10 @@ fn within(d: V, limit: f64) -> V {
 }
 
 impl PackedModel {
-    /// ε̈ and ψ̈ (the scalar `Model::accelerations`).
+    /// [`accelerations`] of each lane's model.
     #[inline(always)]
-    fn accelerations(
-        &self,
-        (lift, drive): (V, V),
-        d: &[V; 3],
-        cos_eps: V,
-        (sin_theta, cos_theta): (V, V),
-    ) -> (V, V) {
-        (
-            (lift * cos_theta + d[0]) + self.gravity * cos_eps,
-            drive * cos_eps * sin_theta + d[2],
-        )
+    fn accelerations(&self, thrust: (V, V), d: &[V; 3], cos_eps: V, sc_theta: (V, V)) -> (V, V) {
+        accelerations(self.gravity, thrust, d, cos_eps, sc_theta)
     }
 
     /// [`crate::model::Model::rk4_step_trig`] on four lanes, operation for operation, for the
@@ -428,7 +394,7 @@ impl PackedModel {
                     [short.0, short.1]
                 },
                 || {
-                    let tiny = tiny_sin_cos(d);
+                    let tiny = tiny_series(d);
                     [tiny.0, tiny.1]
                 },
             );
@@ -438,7 +404,7 @@ impl PackedModel {
         let st2 = stage(st, d2);
         let mut ok = within(d2, TINY_ANGLE);
         let d3 = h2 * theta_rate;
-        let sc3 = tiny_sin_cos(d3);
+        let sc3 = tiny_series(d3);
         let st3 = rotate(st, sc3);
         let st4 = rotate(st3, sc3);
         ok &= within(d3, TINY_ANGLE);
@@ -449,11 +415,8 @@ impl PackedModel {
             ok &= within(d, TINY_ANGLE);
             let [c] = by_tier(
                 d,
-                || [(se_c - se_s * d) + d * d * (cos_half - sin_sixth * d)],
-                || {
-                    let tiny = tiny_sin_cos(d);
-                    [se_c * tiny.1 - se_s * tiny.0]
-                },
+                || [stage_cos_series(se_s, se_c, cos_half, sin_sixth, d)],
+                || [rotate((se_s, se_c), tiny_series(d)).1],
             );
             c
         };
@@ -485,7 +448,7 @@ impl PackedModel {
             x_dt + hv * a_theta,
             x_dp + h6 * (a1.1 + two * a2.1 + two * a3.1 + a4.1),
         ];
-        let se = rotate((se_s, se_c), tiny_sin_cos(de));
+        let se = rotate((se_s, se_c), tiny_series(de));
         ok &= within(de, TINY_ANGLE);
         PackedStep {
             x: next,

@@ -1,5 +1,7 @@
 //! The rigid-body model of eqs (1a)–(1c) and its fixed-step RK4 integrator.
 
+use std::ops::{Add, Mul, Sub};
+
 use crate::HeliParams;
 
 /// Index of each state in [`State`]'s array form.
@@ -65,13 +67,67 @@ pub(crate) const TINY_ANGLE: f64 = 1.0 / 256.0;
 /// about 1 rad/s (2 rad/s for stages 2 and 3).
 pub(crate) const STAGE_ANGLE: f64 = 1.0 / 1024.0;
 
+/// The arithmetic of the formulas the scalar step and the packed one of [`crate::lanes`]
+/// share: `f64`, and `wide::f64x4` (constants by `From<f64>`). One definition of each formula
+/// keeps the two steps' operations, and so their bits, the same.
+pub(crate) trait Real:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + From<f64>
+{
+}
+
+impl<T: Copy + Add<Output = T> + Sub<Output = T> + Mul<Output = T> + From<f64>> Real for T {}
+
+/// sin δ and cos δ to δ³ and δ² ([`STAGE_ANGLE`]'s series).
+#[inline(always)]
+pub(crate) fn stage_series<T: Real>(d: T) -> (T, T) {
+    let d2 = d * d;
+    (
+        d - d * d2 * T::from(1.0 / 6.0),
+        T::from(1.0) - T::from(0.5) * d2,
+    )
+}
+
+/// sin δ and cos δ to δ⁵ and δ⁴ ([`TINY_ANGLE`]'s series, Horner form).
+#[inline(always)]
+pub(crate) fn tiny_series<T: Real>(d: T) -> (T, T) {
+    use series::{C2, C4, S3, S5};
+    let d2 = d * d;
+    (
+        d + d * d2 * (T::from(S3) + d2 * T::from(S5)),
+        T::from(1.0) + d2 * (T::from(C2) + d2 * T::from(C4)),
+    )
+}
+
+/// cos(a + δ) to δ³ from sin a, cos a, −cos a / 2 and −sin a / 6 (see [`ShiftFrom`]), the
+/// start's cosine added last.
+#[inline(always)]
+pub(crate) fn stage_cos_series<T: Real>(sin: T, cos: T, cos_half: T, sin_sixth: T, d: T) -> T {
+    (cos - sin * d) + d * d * (cos_half - sin_sixth * d)
+}
+
+/// ε̈ and ψ̈ (eqs 1a, 1b) given the trigonometry of ε and θ, the step's thrust terms
+/// (a_ε u1, a_ψ u1) and a_g. cos ε is added last in ε̈: in the integrator it is the late
+/// operand (the end of the step's dependency chain), a_ε u1 cos θ + d_ε is ready before it.
+#[inline(always)]
+pub(crate) fn accelerations<T: Real>(
+    gravity: T,
+    (lift, drive): (T, T),
+    d: &[T; 3],
+    cos_eps: T,
+    (sin_theta, cos_theta): (T, T),
+) -> (T, T) {
+    (
+        (lift * cos_theta + d[ELEVATION]) + gravity * cos_eps,
+        drive * cos_eps * sin_theta + d[TRAVEL],
+    )
+}
+
 /// sin and cos of a + δ for an RK4 stage, given those of a: the short series of
 /// [`STAGE_ANGLE`] when |δ| is below it, else as [`small_shift`], else libm on `a + δ`.
 #[inline(always)]
 fn stage_sin_cos(sc: (f64, f64), a: f64, d: f64) -> (f64, f64) {
     if d.abs() <= STAGE_ANGLE {
-        let d2 = d * d;
-        rotate(sc, (d - d * d2 * (1.0 / 6.0), 1.0 - 0.5 * d2))
+        rotate(sc, stage_series(d))
     } else {
         small_shift(sc, d).map_or_else(|| (a + d).sin_cos(), |s| s.0)
     }
@@ -93,12 +149,12 @@ pub(crate) mod series {
 #[inline(always)]
 fn small_sin_cos(d: f64) -> Option<(f64, f64)> {
     use series::{C2, C4, C6, S3, S5, S7};
-    let d2 = d * d;
     // The common case first: one comparison on the way to the short series.
     let a = d.abs();
     if a <= TINY_ANGLE {
-        Some((d + d * d2 * (S3 + d2 * S5), 1.0 + d2 * (C2 + d2 * C4)))
+        Some(tiny_series(d))
     } else if a <= SMALL_ANGLE {
+        let d2 = d * d;
         Some((
             d + d * d2 * (S3 + d2 * (S5 + d2 * S7)),
             1.0 + d2 * (C2 + d2 * (C4 + d2 * C6)),
@@ -118,7 +174,7 @@ fn small_shift((sin_a, cos_a): (f64, f64), d: f64) -> Option<((f64, f64), (f64, 
 
 /// sin and cos of a + δ from those of a and of δ (the angle-sum formulas).
 #[inline(always)]
-fn rotate((sin_a, cos_a): (f64, f64), (sd, cd): (f64, f64)) -> (f64, f64) {
+pub(crate) fn rotate<T: Real>((sin_a, cos_a): (T, T), (sd, cd): (T, T)) -> (T, T) {
     (sin_a * cd + cos_a * sd, cos_a * cd - sin_a * sd)
 }
 
@@ -171,21 +227,16 @@ impl Model {
         ]
     }
 
-    /// ε̈ and ψ̈ (eqs 1a, 1b) given the trigonometry of ε and θ and the step's thrust terms
-    /// (a_ε u1, a_ψ u1). cos ε is added last in ε̈: in the integrator it is the late operand
-    /// (the end of the step's dependency chain), a_ε u1 cos θ + d_ε is ready before it.
+    /// [`accelerations`] of this model.
     #[inline(always)]
     fn accelerations(
         &self,
-        (lift, drive): (f64, f64),
+        thrust: (f64, f64),
         d: &[f64; 3],
         cos_eps: f64,
-        (sin_theta, cos_theta): (f64, f64),
+        sin_cos_theta: (f64, f64),
     ) -> (f64, f64) {
-        (
-            (lift * cos_theta + d[ELEVATION]) + self.gravity * cos_eps,
-            drive * cos_eps * sin_theta + d[TRAVEL],
-        )
+        accelerations(self.gravity, thrust, d, cos_eps, sin_cos_theta)
     }
 
     /// One classical fourth-order Runge–Kutta step of length `h` seconds of eqs (1a)–(1c).
@@ -304,7 +355,7 @@ impl ShiftFrom {
     #[inline(always)]
     fn stage_cos(&self, a: f64, d: f64) -> f64 {
         if d.abs() <= STAGE_ANGLE {
-            (self.cos - self.sin * d) + d * d * (self.cos_half - self.sin_sixth * d)
+            stage_cos_series(self.sin, self.cos, self.cos_half, self.sin_sixth, d)
         } else {
             stage_sin_cos((self.sin, self.cos), a, d).1
         }
