@@ -4,7 +4,8 @@
 //!
 //! The results are those of [`Simulator::step`] on each plant, bit for bit: a packed add or
 //! multiply rounds each lane exactly as the scalar one does, the packed step below performs
-//! each lane's operations in the scalar step's order (property-tested), and whatever the
+//! each lane's operations in the scalar step's order (the formulas both use are one generic
+//! definition in `model`; the whole step is property-tested), and whatever the
 //! packed step does not cover is handed to the scalar code for that lane and sub-step:
 //! - an increment of ε or θ beyond the series the packed step evaluates ([`TINY_ANGLE`]: at
 //!   1 kHz, pitch rates above about 7.8 rad/s, elevation rates above about 3.9 rad/s, or a
